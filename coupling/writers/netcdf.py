@@ -166,6 +166,103 @@ def crs_attributes(code: str) -> dict:
     return attrs
 
 
+NODE_LOCATION = dict(mesh=MESH, location="node", coordinates="mesh1d_node_x mesh1d_node_y")
+EDGE_LOCATION = dict(mesh=MESH, location="edge", coordinates="mesh1d_edge_x mesh1d_edge_y")
+
+
+def define_variable(ds, name, dtype, dim, data=None, *, grid_mapping: str | None = None, **attrs):
+    """Create variable ``name`` over ``dim`` (a name or a tuple), set its attributes and write
+    ``data`` (None: written later). A variable on the mesh (a ``location`` attribute) gets the
+    ``grid_mapping`` when the mesh has one; ``_FillValue`` goes to the variable's creation."""
+    fill = attrs.pop("_FillValue", None)
+    var = ds.createVariable(name, dtype, (dim,) if isinstance(dim, str) else dim, fill_value=fill)
+    if grid_mapping and attrs.get("location"):
+        attrs["grid_mapping"] = grid_mapping
+    var.setncatts(attrs)
+    if data is not None:
+        var[:] = data
+    return var
+
+
+def write_mesh(ds, mesh) -> str | None:
+    """The UGRID-1D mesh of the mine (DESIGN.md §4) into the open Dataset ``ds``: the node,
+    edge and Two dimensions, the ``mesh1d`` topology, node and edge coordinates, floor
+    elevations, ids, kinds and roadway geometry, and the ``crs`` grid mapping when the mesh
+    has a CRS. Every mineflood file on the mine's mesh (forecast, ensemble) is written by
+    this one function. Returns the grid-mapping variable's name, or None."""
+    n, e = len(mesh.node_id), len(mesh.edge_id)
+    ds.createDimension(NODE_DIM, n)
+    ds.createDimension(EDGE_DIM, e)
+    ds.createDimension(TWO, 2)
+    crs_name = None
+    if mesh.crs:
+        crs_name = "crs"
+        v = ds.createVariable(crs_name, "i4")
+        v.setncatts(crs_attributes(str(mesh.crs)))
+
+    topo = ds.createVariable(MESH, "i4")
+    topo.setncatts({
+        "cf_role": "mesh_topology",
+        "long_name": "Topology data of the 1D mine network (nodes and roadways)",
+        "topology_dimension": np.int32(1),
+        "node_coordinates": "mesh1d_node_x mesh1d_node_y",
+        "edge_coordinates": "mesh1d_edge_x mesh1d_edge_y",
+        "edge_node_connectivity": "mesh1d_edge_nodes",
+        "node_dimension": NODE_DIM,
+        "edge_dimension": EDGE_DIM,
+    })
+
+    def static(name, dtype, dim, data, **attrs):
+        return define_variable(ds, name, dtype, dim, data, grid_mapping=crs_name, **attrs)
+
+    x = np.asarray(mesh.node_x, float)
+    y = np.asarray(mesh.node_y, float)
+    en = np.asarray(mesh.edge_nodes, dtype=np.int32).reshape(e, 2)
+    static("mesh1d_node_x", "f8", NODE_DIM, x, units="m", standard_name="projection_x_coordinate",
+           long_name="x of the node (easting)")
+    static("mesh1d_node_y", "f8", NODE_DIM, y, units="m", standard_name="projection_y_coordinate",
+           long_name="y of the node (northing)")
+    ex = 0.5 * (x[en[:, 0]] + x[en[:, 1]]) if e else np.zeros(0)
+    ey = 0.5 * (y[en[:, 0]] + y[en[:, 1]]) if e else np.zeros(0)
+    static("mesh1d_edge_x", "f8", EDGE_DIM, ex, units="m", standard_name="projection_x_coordinate",
+           long_name="x of the roadway midpoint (mean of its end nodes)")
+    static("mesh1d_edge_y", "f8", EDGE_DIM, ey, units="m", standard_name="projection_y_coordinate",
+           long_name="y of the roadway midpoint (mean of its end nodes)")
+    node_loc, edge_loc = NODE_LOCATION, EDGE_LOCATION
+    # Floor elevation: an elevation above the mine's datum, which need not be the
+    # geoid, so no CF "altitude"/"height_above_*" name is claimed.
+    static("mesh1d_node_z", "f8", NODE_DIM, np.asarray(mesh.node_z, float), units="m",
+           long_name="floor (invert) elevation of the node above the mine datum", **node_loc)
+    static("mesh1d_node_id", str, NODE_DIM, np.array(list(mesh.node_id), dtype=object),
+           long_name="node name as in the mine file", **node_loc)
+    static("mesh1d_node_kind", str, NODE_DIM, np.array(list(mesh.node_kind), dtype=object),
+           long_name="node kind", allowed_values="junction storage outlet shaft_top refuge",
+           safe_kinds="outlet shaft_top refuge", **node_loc)
+    conn = ds.createVariable("mesh1d_edge_nodes", "i4", (EDGE_DIM, TWO))
+    conn.setncatts({"cf_role": "edge_node_connectivity", "start_index": np.int32(0),
+                    "long_name": "start and end node of each roadway (from, to), 0-based"})
+    if e:
+        conn[:] = en
+    static("mesh1d_edge_id", str, EDGE_DIM, np.array(list(mesh.edge_id), dtype=object),
+           long_name="roadway name as in the mine file", **edge_loc)
+    static("mesh1d_edge_length", "f8", EDGE_DIM, np.asarray(mesh.edge_length, float), units="m",
+           long_name="roadway length along its axis", **edge_loc)
+    static("mesh1d_edge_height", "f8", EDGE_DIM, np.asarray(mesh.edge_height, float), units="m",
+           long_name="clear height of the roadway (floor to roof)", **edge_loc)
+    static("mesh1d_edge_full_area", "f8", EDGE_DIM, np.asarray(mesh.edge_full_area, float), units="m2",
+           long_name="cross-section area of the full roadway", **edge_loc)
+    return crs_name
+
+
+def define_time(ds, units: str):
+    """The ``time`` coordinate (s since the inrush start, CF ``units``) over the existing
+    ``time`` dimension."""
+    t = ds.createVariable("time", "f8", (TIME_DIM,), chunksizes=(4096,))
+    t.setncatts({"units": units, "calendar": "standard", "standard_name": "time",
+                 "long_name": "time since the inrush start", "axis": "T"})
+    return t
+
+
 class NetCDFWriter:
     """Writes a forecast to ``path`` as CF-1.8 / UGRID-1.0 NetCDF-4; see the module docstring.
 
@@ -333,78 +430,13 @@ class NetCDFWriter:
     def _define(self, ds, mesh) -> None:
         n, e = self._n_nodes, self._n_edges
         ds.createDimension(TIME_DIM, None)
-        ds.createDimension(NODE_DIM, n)
-        ds.createDimension(EDGE_DIM, e)
-        ds.createDimension(TWO, 2)
-        crs_name = None
-        if mesh.crs:
-            crs_name = "crs"
-            v = ds.createVariable(crs_name, "i4")
-            v.setncatts(crs_attributes(str(mesh.crs)))
-
-        topo = ds.createVariable(MESH, "i4")
-        topo.setncatts({
-            "cf_role": "mesh_topology",
-            "long_name": "Topology data of the 1D mine network (nodes and roadways)",
-            "topology_dimension": np.int32(1),
-            "node_coordinates": "mesh1d_node_x mesh1d_node_y",
-            "edge_coordinates": "mesh1d_edge_x mesh1d_edge_y",
-            "edge_node_connectivity": "mesh1d_edge_nodes",
-            "node_dimension": NODE_DIM,
-            "edge_dimension": EDGE_DIM,
-        })
+        crs_name = write_mesh(ds, mesh)
+        node_loc, edge_loc = NODE_LOCATION, EDGE_LOCATION
 
         def static(name, dtype, dim, data, **attrs):
-            fill = attrs.pop("_FillValue", None)
-            var = ds.createVariable(name, dtype, (dim,) if isinstance(dim, str) else dim, fill_value=fill)
-            if crs_name and attrs.get("location"):
-                attrs["grid_mapping"] = crs_name
-            var.setncatts(attrs)
-            if data is not None:
-                var[:] = data
-            return var
+            return define_variable(ds, name, dtype, dim, data, grid_mapping=crs_name, **attrs)
 
-        x = np.asarray(mesh.node_x, float)
-        y = np.asarray(mesh.node_y, float)
-        en = np.asarray(mesh.edge_nodes, dtype=np.int32).reshape(e, 2)
-        static("mesh1d_node_x", "f8", NODE_DIM, x, units="m", standard_name="projection_x_coordinate",
-               long_name="x of the node (easting)")
-        static("mesh1d_node_y", "f8", NODE_DIM, y, units="m", standard_name="projection_y_coordinate",
-               long_name="y of the node (northing)")
-        ex = 0.5 * (x[en[:, 0]] + x[en[:, 1]]) if e else np.zeros(0)
-        ey = 0.5 * (y[en[:, 0]] + y[en[:, 1]]) if e else np.zeros(0)
-        static("mesh1d_edge_x", "f8", EDGE_DIM, ex, units="m", standard_name="projection_x_coordinate",
-               long_name="x of the roadway midpoint (mean of its end nodes)")
-        static("mesh1d_edge_y", "f8", EDGE_DIM, ey, units="m", standard_name="projection_y_coordinate",
-               long_name="y of the roadway midpoint (mean of its end nodes)")
-        node_loc = dict(mesh=MESH, location="node", coordinates="mesh1d_node_x mesh1d_node_y")
-        edge_loc = dict(mesh=MESH, location="edge", coordinates="mesh1d_edge_x mesh1d_edge_y")
-        # Floor elevation: an elevation above the mine's datum, which need not be the
-        # geoid, so no CF "altitude"/"height_above_*" name is claimed.
-        static("mesh1d_node_z", "f8", NODE_DIM, np.asarray(mesh.node_z, float), units="m",
-               long_name="floor (invert) elevation of the node above the mine datum", **node_loc)
-        static("mesh1d_node_id", str, NODE_DIM, np.array(list(mesh.node_id), dtype=object),
-               long_name="node name as in the mine file", **node_loc)
-        static("mesh1d_node_kind", str, NODE_DIM, np.array(list(mesh.node_kind), dtype=object),
-               long_name="node kind", allowed_values="junction storage outlet shaft_top refuge",
-               safe_kinds="outlet shaft_top refuge", **node_loc)
-        conn = ds.createVariable("mesh1d_edge_nodes", "i4", (EDGE_DIM, TWO))
-        conn.setncatts({"cf_role": "edge_node_connectivity", "start_index": np.int32(0),
-                        "long_name": "start and end node of each roadway (from, to), 0-based"})
-        if e:
-            conn[:] = en
-        static("mesh1d_edge_id", str, EDGE_DIM, np.array(list(mesh.edge_id), dtype=object),
-               long_name="roadway name as in the mine file", **edge_loc)
-        static("mesh1d_edge_length", "f8", EDGE_DIM, np.asarray(mesh.edge_length, float), units="m",
-               long_name="roadway length along its axis", **edge_loc)
-        static("mesh1d_edge_height", "f8", EDGE_DIM, np.asarray(mesh.edge_height, float), units="m",
-               long_name="clear height of the roadway (floor to roof)", **edge_loc)
-        static("mesh1d_edge_full_area", "f8", EDGE_DIM, np.asarray(mesh.edge_full_area, float), units="m2",
-               long_name="cross-section area of the full roadway", **edge_loc)
-
-        t = ds.createVariable("time", "f8", (TIME_DIM,), chunksizes=(4096,))
-        t.setncatts({"units": self.time_units, "calendar": "standard", "standard_name": "time",
-                     "long_name": "time since the inrush start", "axis": "T"})
+        define_time(ds, self.time_units)
 
         itemsize = np.dtype(self.dtype).itemsize
         comp = dict(zlib=True, complevel=self.compression, shuffle=True) if self.compression > 0 else {}
