@@ -87,25 +87,44 @@ def plan_view(ff: ForecastFile, png, *, label_nodes=(), figsize=None, dpi=120) -
 
     ``figsize`` defaults to 10 in wide and as tall as the network's aspect needs (4.5-11 in).
     """
-    x, y = ff.node_x, ff.node_y
-    figsize = figsize or _plan_figsize(x, y)
+    for nid in [*label_nodes, *ff.inrush_nodes]:
+        ff.node_index(nid)      # an unknown node: ForecastFileError naming it, before drawing
     unit, uname = _time_unit(ff)
     arr_h = ff.arrival_time / unit
-    en = ff.edge_nodes
     reached = np.isfinite(arr_h)
     horizon_h = float(ff.times[-1]) / unit if ff.times.size else 0.0
     vmax = float(np.nanmax(arr_h)) if reached.any() else max(horizon_h, 1.0)
     vmax = vmax if vmax > 0 else max(horizon_h, 1e-3)
-    norm = mcolors.Normalize(0.0, vmax)
-    cmap = _arrival_cmap()
+    return plan_map(png, x=ff.node_x, y=ff.node_y, edge_nodes=ff.edge_nodes, node_id=ff.node_id,
+                    node_kind=ff.node_kind, values=arr_h, cmap=_arrival_cmap(), norm=mcolors.Normalize(0.0, vmax),
+                    colour_label=f"water arrival time ({uname} after the inrush)",
+                    never_label=f"water never arrives (to {_hours_label(ff.times[-1])})",
+                    title=f"{_title(ff)}: when water arrives", label_nodes=label_nodes,
+                    marked_nodes=ff.inrush_nodes, figsize=figsize, dpi=dpi)
+
+
+def plan_map(png, *, x, y, edge_nodes, node_id, node_kind, values, cmap, norm, colour_label, never_label, title,
+             label_nodes=(), marked_nodes=(), marked_label="inrush", label_marked=True, figsize=None,
+             dpi=120) -> Path:
+    """The network in plan, each roadway half coloured by ``values`` at its end node (NaN:
+    grey, ``never_label``), safe places drawn and labelled, ``label_nodes`` circled and
+    named, ``marked_nodes`` starred (``marked_label`` in the legend; named when
+    ``label_marked``). Shared by the forecast's arrival map and the ensemble's probability map.
+    """
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    en = np.asarray(edge_nodes).reshape(-1, 2)
+    val_n = np.asarray(values, float)
+    index = {nid: i for i, nid in enumerate(node_id)}
+    figsize = figsize or _plan_figsize(x, y)
+    reached = np.isfinite(val_n)
 
     fig, ax = plt.subplots(figsize=figsize, dpi=dpi, layout="constrained")
-    # Each roadway is drawn as two halves, each coloured by its own end node's arrival.
+    # Each roadway is drawn as two halves, each coloured by its own end node's value.
     a, b = en[:, 0], en[:, 1]
     mx, my = 0.5 * (x[a] + x[b]), 0.5 * (y[a] + y[b])
     seg = np.concatenate([np.stack([np.c_[x[a], y[a]], np.c_[mx, my]], axis=1),
                           np.stack([np.c_[mx, my], np.c_[x[b], y[b]]], axis=1)]) if len(en) else np.zeros((0, 2, 2))
-    val = np.concatenate([arr_h[a], arr_h[b]]) if len(en) else np.zeros(0)
+    val = np.concatenate([val_n[a], val_n[b]]) if len(en) else np.zeros(0)
     never = ~np.isfinite(val)
     lw = 2.6 if len(en) < 2000 else 1.2
     if never.any():
@@ -118,39 +137,40 @@ def plan_view(ff: ForecastFile, png, *, label_nodes=(), figsize=None, dpi=120) -
     ms = 14 if len(x) < 2000 else 3
     ax.scatter(x[~reached], y[~reached], s=ms, facecolors="white", edgecolors=NEVER_COLOUR, linewidths=0.8,
                zorder=3)
-    ax.scatter(x[reached], y[reached], s=ms, c=arr_h[reached], cmap=cmap, norm=norm, edgecolors="black",
+    ax.scatter(x[reached], y[reached], s=ms, c=val_n[reached], cmap=cmap, norm=norm, edgecolors="black",
                linewidths=0.3, zorder=3)
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     cb = fig.colorbar(sm, ax=ax, shrink=0.85, pad=0.01)
-    cb.set_label(f"water arrival time ({uname} after the inrush)")
+    cb.set_label(colour_label)
 
-    handles = [Line2D([], [], color=NEVER_COLOUR, lw=2, label=f"water never arrives (to {_hours_label(ff.times[-1])})")]
+    handles = [Line2D([], [], color=NEVER_COLOUR, lw=2, label=never_label)]
     labelled = set()
     n_labels = 0
     for kind, (marker, colour, text) in _SAFE_STYLE.items():
-        idx = [i for i, k in enumerate(ff.node_kind) if k == kind]
+        idx = [i for i, k in enumerate(node_kind) if k == kind]
         if not idx:
             continue
         ax.scatter(x[idx], y[idx], s=70, marker=marker, c=colour, edgecolors="black", linewidths=0.6, zorder=5)
         handles.append(Line2D([], [], ls="", marker=marker, color=colour, markeredgecolor="black", ms=8, label=text))
         for i in idx:
             if n_labels < MAX_LABELS and i not in labelled:
-                _label(ax, x[i], y[i], ff.node_id[i], colour="#00441b")
+                _label(ax, x[i], y[i], node_id[i], colour="#00441b")
                 labelled.add(i)
                 n_labels += 1
     for nid in label_nodes:
-        i = ff.node_index(nid)
+        i = index[nid]
         if i not in labelled:
             ax.scatter([x[i]], [y[i]], s=40, marker="o", facecolors="none", edgecolors="black", linewidths=1.2,
                        zorder=5)
-            _label(ax, x[i], y[i], ff.node_id[i])
+            _label(ax, x[i], y[i], node_id[i])
             labelled.add(i)
-    for nid in ff.inrush_nodes:
-        i = ff.node_index(nid)
+    for nid in marked_nodes:
+        i = index[nid]
         ax.scatter([x[i]], [y[i]], s=260, marker="*", c="#2166ac", edgecolors="white", linewidths=1.0, zorder=7)
-        _label(ax, x[i], y[i], f"inrush {nid}", colour="#2166ac", size=9, dy=9)
-    if ff.inrush_nodes:
-        handles.append(Line2D([], [], ls="", marker="*", color="#2166ac", ms=13, label="inrush"))
+        if label_marked:
+            _label(ax, x[i], y[i], f"{marked_label} {nid}", colour="#2166ac", size=9, dy=9)
+    if len(marked_nodes):
+        handles.append(Line2D([], [], ls="", marker="*", color="#2166ac", ms=13, label=marked_label))
 
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
@@ -159,7 +179,7 @@ def plan_view(ff: ForecastFile, png, *, label_nodes=(), figsize=None, dpi=120) -
     ax.set_ylabel("northing (m)")
     ax.ticklabel_format(useOffset=False, style="plain")
     ax.grid(True, lw=0.3, alpha=0.5)
-    ax.set_title(f"{_title(ff)}: when water arrives")
+    ax.set_title(title)
     ax.legend(handles=handles, loc="best", fontsize=8, framealpha=0.9)
     return _save(fig, png)
 
@@ -401,5 +421,5 @@ def plot_all(nc_path, out_dir=None, *, nodes=None, path=None, times_h=None, dpi=
     return made
 
 
-__all__ = ["plan_view", "hydrographs", "volumes", "profile", "plot_all", "expand_path", "default_profile_path",
+__all__ = ["plan_view", "plan_map", "hydrographs", "volumes", "profile", "plot_all", "expand_path", "default_profile_path",
            "default_hydrograph_nodes", "ForecastFileError"]
