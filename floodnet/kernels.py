@@ -43,7 +43,13 @@ ERR_NEWTON = 1
 ERR_NAN = 2
 ERR_DT = 3
 
-jit = nb.njit(cache=True)
+# The kernels allocate nothing (every work array comes from the model), so they run
+# without Numba's reference counting: with it, each per-volume or per-face helper that
+# receives the network's tuples of arrays paid an atomic incref/decref per array per
+# call, which was half of the run time (perf: `lock incq/decq` in NRT_incref/decref);
+# without it a step of the 10,000-roadway mine takes 1.3 ms instead of 6.9 ms, with
+# bitwise-identical results. An allocation added here fails to compile, not silently.
+jit = nb.njit(cache=True, _nrt=False)
 
 
 @nb.njit(cache=True, inline='always')
