@@ -104,12 +104,13 @@ def plan_view(ff: ForecastFile, png, *, label_nodes=(), figsize=None, dpi=120) -
 
 
 def plan_map(png, *, x, y, edge_nodes, node_id, node_kind, values, cmap, norm, colour_label, never_label, title,
-             label_nodes=(), marked_nodes=(), marked_label="inrush", label_marked=True, figsize=None,
-             dpi=120) -> Path:
+             label_nodes=(), marked_nodes=(), marked_label="inrush", label_marked=True, marked_size=260.0,
+             figsize=None, dpi=120) -> Path:
     """The network in plan, each roadway half coloured by ``values`` at its end node (NaN:
     grey, ``never_label``), safe places drawn and labelled, ``label_nodes`` circled and
     named, ``marked_nodes`` starred (``marked_label`` in the legend; named when
-    ``label_marked``). Shared by the forecast's arrival map and the ensemble's probability map.
+    ``label_marked``; ``marked_size`` in points^2). Shared by the forecast's arrival map and the
+    ensemble's probability map.
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
     en = np.asarray(edge_nodes).reshape(-1, 2)
@@ -166,7 +167,8 @@ def plan_map(png, *, x, y, edge_nodes, node_id, node_kind, values, cmap, norm, c
             labelled.add(i)
     for nid in marked_nodes:
         i = index[nid]
-        ax.scatter([x[i]], [y[i]], s=260, marker="*", c="#2166ac", edgecolors="white", linewidths=1.0, zorder=7)
+        ax.scatter([x[i]], [y[i]], s=marked_size, marker="*", c="#2166ac", edgecolors="white", linewidths=1.0,
+                   zorder=7)
         if label_marked:
             _label(ax, x[i], y[i], f"{marked_label} {nid}", colour="#2166ac", size=9, dy=9)
     if len(marked_nodes):
