@@ -23,6 +23,7 @@ SUBCOMMANDS: dict[str, str] = {
     "info": "coupling.info_cmd:info",
     "plot": "coupling.plot_cmd:plot",
     "escape": "coupling.escape_cmd:escape",
+    "ensemble": "coupling.ensemble_cmd:ensemble",
 }
 
 
