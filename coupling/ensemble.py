@@ -40,6 +40,7 @@ import numpy as np
 from mines import Hydrograph, Inrush, Mine, MineError
 
 QUANTILES = (0.1, 0.5, 0.9)   # the arrival-time quantiles written (P10, P50, P90)
+MINE_KEY_PREFIX = "mineflood-mine-"   # Dask key of the mine scattered to the workers
 
 
 # ======================================================================================
@@ -473,8 +474,9 @@ def run_on_client(client, mine: Mine, samples: Sequence[Sample], setup: RunSetup
     from distributed import as_completed
 
     client.register_plugin(WarmUpPlugin())
-    mine_f = client.scatter(mine, broadcast=True, hash=False)
     token = uuid.uuid4().hex[:8]
+    # one key per run, on every worker: tasks refer to it and never carry the mine themselves
+    mine_f = client.scatter({f"{MINE_KEY_PREFIX}{token}": mine}, broadcast=True)[f"{MINE_KEY_PREFIX}{token}"]
     futures = [client.submit(run_sample, mine_f, s, setup, key=f"mineflood-scenario-{token}-{s.index}")
                for s in samples]
     by_key = {f.key: s for f, s in zip(futures, samples)}
