@@ -176,7 +176,9 @@ class Roadway(Shape):
         rect = np.hypot(np.maximum(qa, 0), np.maximum(qb, 0)) + np.minimum(np.maximum(qa, qb), 0)
         if not self.arched:
             return rect
-        circ = np.hypot(a, b - self.height) - w2
+        # the roof is the upper half of the circle only: with walls lower than the
+        # radius, the whole disc would reach below the floor and open a hole in it
+        circ = np.maximum(np.hypot(a, b - self.height) - w2, self.height - b)
         return np.minimum(rect, circ)
 
     def __call__(self, p):
