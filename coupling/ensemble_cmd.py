@@ -122,9 +122,11 @@ def _t(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def describe_sample(s: E.Sample, pump_ids) -> str:
+def describe_sample(s: E.Sample, pump_ids, horizon: float) -> str:
+    """The scenario in words; a pump failing after the ``horizon`` (s) is not mentioned: it
+    runs throughout the forecast."""
     h = s.inrush().hydrograph.describe(format_duration)
-    pumps = [f"{p} fails at {format_clock(t)}" for p, t in zip(pump_ids, s.pump_failure) if math.isfinite(t)]
+    pumps = [f"{p} fails at {format_clock(t)}" for p, t in zip(pump_ids, s.pump_failure) if t < horizon]
     return f"inrush at {s.inrush_node}: {h}" + (f"; {', '.join(pumps)}" if pumps else "")
 
 
@@ -150,7 +152,8 @@ def ensemble_summary(mine, mesh, spec, setup, samples, result, *, seed, where, w
 
     def case(k: int) -> dict:
         s = samples[k]
-        return {"scenario": k, "description": describe_sample(s, pump_ids), "inrush_node": s.inrush_node,
+        return {"scenario": k, "description": describe_sample(s, pump_ids, setup.duration),
+                "inrush_node": s.inrush_node,
                 "rate_m3s": s.rate, "decay_s": _t(s.tau), "stop_s": _t(s.stop_time),
                 "pump_failure_s": {p: _t(t) for p, t in zip(pump_ids, s.pump_failure)},
                 "nodes_flooded": int(result.scenario_nodes_flooded[k]),
@@ -196,8 +199,8 @@ def format_summary(d: dict) -> str:
 
     nodes = e["inrush_nodes"]
     row("scenarios", f"{e['samples']} (seed {e['seed']}), {d['run']['where']}")
-    row("inrush at", (", ".join(nodes) if len(nodes) <= 6 else f"one of {len(nodes)} nodes ({', '.join(nodes[:4])}, ...)")
-        + (" (chosen uniformly)" if len(nodes) > 1 else ""))
+    listed = ", ".join(nodes) if len(nodes) <= 6 else f"one of {len(nodes)} nodes ({', '.join(nodes[:4])}, ...)"
+    row("inrush at", listed + (" (chosen uniformly)" if len(nodes) > 1 else ""))
     ds = e["descriptions"]
     row("rate", ds["rate"])
     row("decay", ds["decay"])
@@ -294,13 +297,15 @@ def check_plot_path(path: str) -> Path:
               help="Interval of the probability times (default as for forecast).")
 @click.option("--inrush", "inrush_nodes", multiple=True, metavar="NODE",
               help="A candidate inrush node (repeatable); each scenario picks one uniformly.")
-@click.option("--near", default=None, metavar="X,Y|NODE", help="With --within: every node within a distance of a point.")
+@click.option("--near", default=None, metavar="X,Y|NODE",
+              help="With --within: every node within a distance of a point is a candidate inrush node.")
 @click.option("--within", type=float, default=None, metavar="M", help="Distance (m, in plan) from --near.")
 @click.option("--rate", default=None, metavar="SPEC",
               help="Inflow in m3/s: Q, uniform:LO,HI or lognormal:MEDIAN,SIGMA (default: the mine file's).")
 @click.option("--decay", default=None, metavar="SPEC",
               help="Decay time constant of Q*exp(-t/tau): TIME, uniform:LO,HI, lognormal:MEDIAN,SIGMA or none.")
-@click.option("--stop", default=None, metavar="SPEC", help="Inflow duration: TIME, uniform:..., lognormal:... or never.")
+@click.option("--stop", default=None, metavar="SPEC",
+              help="Inflow duration: TIME, uniform:LO,HI, lognormal:MEDIAN,SIGMA or never.")
 @click.option("--pump-failure", default="never", show_default=True, metavar="SPEC",
               help="Each pump's failure time: TIME, uniform:LO,HI, lognormal:MEDIAN,SIGMA or never.")
 @click.option("--flood-depth", type=float, default=0.5, show_default=True,
@@ -393,7 +398,7 @@ def ensemble(mine, samples, seed, scheduler, workers, connect_timeout, duration,
         s = getattr(e, "sample", None)
         if s is None:
             raise
-        raise RunFailed(f"scenario {s.index} ({describe_sample(s, [p.id for p in the_mine.pumps])}) failed: {e}. "
+        raise RunFailed(f"scenario {s.index} ({describe_sample(s, [p.id for p in the_mine.pumps], dur)}) failed: {e}. "
                         f"Nothing was written. Run it alone with 'mineflood forecast {shlex.quote(mine)} --inrush "
                         f"{s.inrush_node} --rate {s.rate:g}"
                         + (f" --decay {s.tau:g}" if math.isfinite(s.tau) else "")

@@ -423,5 +423,5 @@ def plot_all(nc_path, out_dir=None, *, nodes=None, path=None, times_h=None, dpi=
     return made
 
 
-__all__ = ["plan_view", "plan_map", "hydrographs", "volumes", "profile", "plot_all", "expand_path", "default_profile_path",
-           "default_hydrograph_nodes", "ForecastFileError"]
+__all__ = ["plan_view", "plan_map", "hydrographs", "volumes", "profile", "plot_all", "expand_path",
+           "default_profile_path", "default_hydrograph_nodes", "ForecastFileError"]
