@@ -37,7 +37,7 @@ class LeapFrog:
     evaluations_per_step = 1
 
     def step(self, sim, dt: float) -> None:
-        be, pa = sim.backend, sim.particles
+        be, pa = sim.backend, sim.state
         half = 0.5 * dt
         be.kick(pa.vel, pa.acc, pa.kind, half)
         if sim.continuity:
@@ -45,7 +45,7 @@ class LeapFrog:
             be.kick_density(pa.rho, pa.drho, pa.kind, dt)
         be.drift(pa.pos, pa.vel, pa.kind, dt)
         sim.evaluate()
-        pa = sim.particles  # evaluate re-sorts the arrays
+        pa = sim.state  # evaluate re-sorts the arrays
         be.kick(pa.vel, pa.acc, pa.kind, half)
 
 

@@ -53,39 +53,46 @@ class Grid:
         return self.shape[0] * self.shape[1] * self.shape[2]
 
 
+@njit(cache=True, inline="always")
+def cell_at(i, pos, lo, inv_cell, nx, ny, nz):
+    """(cell index of particle ``i``, 1 if it is outside the grid -- then clamped into
+    a border cell -- or not finite, else 0).  Shared with the CUDA backend."""
+    cx = int(math.floor((pos[i, 0] - lo[0]) * inv_cell))
+    cy = int(math.floor((pos[i, 1] - lo[1]) * inv_cell)) if ny > 1 else 0
+    cz = int(math.floor((pos[i, 2] - lo[2]) * inv_cell))
+    bad = 0
+    if cx < 0:
+        cx = 0
+        bad = 1
+    if cx >= nx:
+        cx = nx - 1
+        bad = 1
+    if cy < 0:
+        cy = 0
+        bad = 1
+    if cy >= ny:
+        cy = ny - 1
+        bad = 1
+    if cz < 0:
+        cz = 0
+        bad = 1
+    if cz >= nz:
+        cz = nz - 1
+        bad = 1
+    if not (pos[i, 0] == pos[i, 0] and pos[i, 1] == pos[i, 1] and pos[i, 2] == pos[i, 2]):
+        bad = 1
+    return cx + nx * (cy + ny * cz), bad
+
+
 @njit(cache=True)
 def cell_of(pos, lo, inv_cell, nx, ny, nz, out):
     """Cell index of every particle into ``out``; returns the number outside the grid
     (those are clamped into the border cells)."""
-    n = pos.shape[0]
     outside = 0
-    for i in range(n):
-        cx = int(np.floor((pos[i, 0] - lo[0]) * inv_cell))
-        cy = int(np.floor((pos[i, 1] - lo[1]) * inv_cell)) if ny > 1 else 0
-        cz = int(np.floor((pos[i, 2] - lo[2]) * inv_cell))
-        bad = 0
-        if cx < 0:
-            cx = 0
-            bad = 1
-        if cx >= nx:
-            cx = nx - 1
-            bad = 1
-        if cy < 0:
-            cy = 0
-            bad = 1
-        if cy >= ny:
-            cy = ny - 1
-            bad = 1
-        if cz < 0:
-            cz = 0
-            bad = 1
-        if cz >= nz:
-            cz = nz - 1
-            bad = 1
-        if not (pos[i, 0] == pos[i, 0] and pos[i, 1] == pos[i, 1] and pos[i, 2] == pos[i, 2]):
-            bad = 1
+    for i in range(pos.shape[0]):
+        c, bad = cell_at(i, pos, lo, inv_cell, nx, ny, nz)
         outside += bad
-        out[i] = cx + nx * (cy + ny * cz)
+        out[i] = c
     return outside
 
 
@@ -133,9 +140,9 @@ class CellList:
 
 @njit(cache=True, inline="always")
 def cell_coords(x, y, z, lo, inv_cell, nx, ny, nz):
-    cx = min(max(int(np.floor((x - lo[0]) * inv_cell)), 0), nx - 1)
-    cy = min(max(int(np.floor((y - lo[1]) * inv_cell)), 0), ny - 1) if ny > 1 else 0
-    cz = min(max(int(np.floor((z - lo[2]) * inv_cell)), 0), nz - 1)
+    cx = min(max(int(math.floor((x - lo[0]) * inv_cell)), 0), nx - 1)
+    cy = min(max(int(math.floor((y - lo[1]) * inv_cell)), 0), ny - 1) if ny > 1 else 0
+    cz = min(max(int(math.floor((z - lo[2]) * inv_cell)), 0), nz - 1)
     return cx, cy, cz
 
 
@@ -234,50 +241,62 @@ def brute_force_lists(pos, rc):
 
 # ---------------------------------------------------------------------------
 # Verlet lists for the time loop
+@njit(cache=True, inline="always")
+def count_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach):
+    """Number of list entries of particle ``i`` (``build_lists``); shared with the CUDA backend."""
+    fixed = kind[i] == 1   # BOUNDARY: only moving neighbours matter
+    cx, cy, cz = cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], lo, inv_cell, nx, ny, nz)
+    x0 = max(cx - reach, 0)
+    x1 = min(cx + reach, nx - 1)
+    c = 0
+    for zz in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
+        for yy in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
+            base = nx * (yy + ny * zz)
+            for j in range(cell_start[base + x0], cell_start[base + x1 + 1]):
+                if j == i or (fixed and kind[j] == 1):
+                    continue
+                dx = pos[i, 0] - pos[j, 0]
+                dy = pos[i, 1] - pos[j, 1]
+                dz = pos[i, 2] - pos[j, 2]
+                if dx * dx + dy * dy + dz * dz < r2max:
+                    c += 1
+    return c
+
+
+@njit(cache=True, inline="always")
+def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, off, nbr):
+    """Writes the list of particle ``i`` into ``nbr[off[i]:off[i+1]]``; shared with the CUDA backend."""
+    fixed = kind[i] == 1
+    cx, cy, cz = cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], lo, inv_cell, nx, ny, nz)
+    x0 = max(cx - reach, 0)
+    x1 = min(cx + reach, nx - 1)
+    k = off[i]
+    for zz in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
+        for yy in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
+            base = nx * (yy + ny * zz)
+            for j in range(cell_start[base + x0], cell_start[base + x1 + 1]):
+                if j == i or (fixed and kind[j] == 1):
+                    continue
+                dx = pos[i, 0] - pos[j, 0]
+                dy = pos[i, 1] - pos[j, 1]
+                dz = pos[i, 2] - pos[j, 2]
+                if dx * dx + dy * dy + dz * dz < r2max:
+                    nbr[k] = j
+                    k += 1
+
+
 @njit(cache=True, parallel=True)
 def _count_pairs(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, cnt):
     r2max = radius * radius
     for i in prange(pos.shape[0]):
-        fixed = kind[i] == 1   # BOUNDARY: only moving neighbours matter
-        cx, cy, cz = cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], lo, inv_cell, nx, ny, nz)
-        x0 = max(cx - reach, 0)
-        x1 = min(cx + reach, nx - 1)
-        c = 0
-        for zz in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
-            for yy in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
-                base = nx * (yy + ny * zz)
-                for j in range(cell_start[base + x0], cell_start[base + x1 + 1]):
-                    if j == i or (fixed and kind[j] == 1):
-                        continue
-                    dx = pos[i, 0] - pos[j, 0]
-                    dy = pos[i, 1] - pos[j, 1]
-                    dz = pos[i, 2] - pos[j, 2]
-                    if dx * dx + dy * dy + dz * dz < r2max:
-                        c += 1
-        cnt[i] = c
+        cnt[i] = count_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach)
 
 
 @njit(cache=True, parallel=True)
 def _fill_pairs(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, off, nbr):
     r2max = radius * radius
     for i in prange(pos.shape[0]):
-        fixed = kind[i] == 1
-        cx, cy, cz = cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], lo, inv_cell, nx, ny, nz)
-        x0 = max(cx - reach, 0)
-        x1 = min(cx + reach, nx - 1)
-        k = off[i]
-        for zz in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
-            for yy in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
-                base = nx * (yy + ny * zz)
-                for j in range(cell_start[base + x0], cell_start[base + x1 + 1]):
-                    if j == i or (fixed and kind[j] == 1):
-                        continue
-                    dx = pos[i, 0] - pos[j, 0]
-                    dy = pos[i, 1] - pos[j, 1]
-                    dz = pos[i, 2] - pos[j, 2]
-                    if dx * dx + dy * dy + dz * dz < r2max:
-                        nbr[k] = j
-                        k += 1
+        fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, off, nbr)
 
 
 def build_lists(pos, kind, radius, cells: CellList):
@@ -295,14 +314,20 @@ def build_lists(pos, kind, radius, cells: CellList):
     return off, nbr
 
 
+@njit(cache=True, inline="always")
+def displacement2_at(i, pos, ref, kind):
+    """Squared distance particle ``i`` has moved since ``ref`` (0 for fixed walls)."""
+    if kind[i] == 1:
+        return 0.0
+    return (pos[i, 0] - ref[i, 0]) ** 2 + (pos[i, 1] - ref[i, 1]) ** 2 + (pos[i, 2] - ref[i, 2]) ** 2
+
+
 @njit(cache=True)
 def max_displacement(pos, ref, kind):
     """Largest distance a moving particle has travelled since ``ref``."""
     m = 0.0
     for i in range(pos.shape[0]):
-        if kind[i] == 1:
-            continue
-        d = (pos[i, 0] - ref[i, 0]) ** 2 + (pos[i, 1] - ref[i, 1]) ** 2 + (pos[i, 2] - ref[i, 2]) ** 2
+        d = displacement2_at(i, pos, ref, kind)
         if d > m:
             m = d
     return math.sqrt(m)

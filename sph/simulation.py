@@ -10,8 +10,8 @@ import numpy as np
 
 from sph import backends
 from sph import integrators
-from sph.neighbours import CellList, Grid, build_lists, max_displacement
-from sph.particles import BOUNDARY, FLUID, Particles
+from sph.neighbours import CellList, Grid
+from sph.particles import FLUID, Particles
 from sph.schemes import CONTINUITY, Scheme
 
 
@@ -62,7 +62,13 @@ class Simulation:
     dx : particle spacing (m); the kernel support is ``scheme.rc_over_dx * dx``
     u_max : largest expected flow speed (m/s); ``c0 = scheme.c0_factor * u_max``
     dt_max : optional upper limit of the time step (s)
+    backend : ``"cpu"`` or ``"cuda"`` (``sph.backends``; ``"cuda"`` raises ``ValueError`` without a GPU)
     emitters, absorbers : open boundaries (``sph.open_boundaries``)
+
+    The backend computes on ``state`` (for ``"cpu"`` the ``Particles`` themselves; for
+    ``"cuda"`` device arrays); ``particles`` is the host copy, brought up to date when
+    read (output times).  With the CUDA backend, change particles by assigning
+    ``sim.particles``, not in place.
     """
 
     def __init__(self, particles: Particles, scheme: Scheme, domain, dim: int, dx: float,
@@ -107,7 +113,7 @@ class Simulation:
             raise ValueError(f"dx = {self.dx} m is larger than the domain ({size.min()} m across)")
         self.grid = Grid.for_domain(domain.lo, domain.hi, self.rc + self.skin, dim)
         self.cells = CellList(self.grid)
-        self.backend = backends.get(backend)
+        self._stale = False
         self.integrator = integrators.get(integrator)
         self.continuity = scheme.density == CONTINUITY
         self.particles = particles
@@ -126,8 +132,37 @@ class Simulation:
         self._wall_acc = np.zeros(3)
         self._p_floor = -1e300 if scheme.pressure_floor is None else float(scheme.pressure_floor)
         self._evaluated = False
+        self.use_backend(backend)
 
     # ------------------------------------------------------------------
+    @property
+    def particles(self) -> Particles:
+        """The particles in host memory, copied back from the backend's state if that
+        has changed since (on the CPU backend they are the state)."""
+        if self._stale:
+            self.backend.download(self.state, self._particles)
+            self._stale = False
+        return self._particles
+
+    @particles.setter
+    def particles(self, value: Particles):
+        self._particles = value
+        self._stale = False
+        if hasattr(self, "state"):
+            self.state = self.backend.upload(value)
+            self.invalidate()
+            self._evaluated = False
+
+    def use_backend(self, name: str) -> None:
+        """Compute on backend ``name`` from now on (``sph.backends``; ``ValueError`` if
+        it cannot run here): the particles move to its memory."""
+        new = backends.get(name)
+        pa = self.particles
+        self.backend = new
+        self.state = new.upload(pa)
+        self.invalidate()
+        self._evaluated = False
+
     def _check_domain(self):
         pa = self.particles
         lo, hi = self.domain.lo, self.domain.hi
@@ -148,27 +183,22 @@ class Simulation:
     def _neighbours(self):
         """Verlet lists within rc + skin, rebuilt (after re-sorting the particles
         by cell) once some particle has moved skin/2 since the last build."""
-        pa = self.particles
-        if (self._lists is not None and self._ref.shape == pa.pos.shape
-                and 2.0 * max_displacement(pa.pos, self._ref, pa.kind) < self.skin):
+        st, be = self.state, self.backend
+        if (self._lists is not None and self._ref.shape == st.pos.shape
+                and 2.0 * be.max_displacement(st.pos, self._ref, st.kind) < self.skin):
             return self._lists
-        order, outside = self.cells.sort(pa.pos)
-        if outside:
-            self._check_domain()
-        pa.permute(order)
-        self._lists = build_lists(pa.pos, pa.kind, self.rc + self.skin, self.cells)
-        self._ref = pa.pos.copy()
-        off = self._lists[0]
-        self._fluid = np.nonzero(pa.kind == FLUID)[0]
-        self._moving = np.nonzero(pa.kind != BOUNDARY)[0]
-        self._walls = np.nonzero((pa.kind != FLUID) & (off[1:] > off[:-1]))[0]
+        be.sort_by_cell(st, self.cells, self._check_domain)
+        self._stale = be.RESIDENT
+        self._lists = be.build_lists(st.pos, st.kind, self.rc + self.skin, self.cells)
+        self._ref = be.copy(st.pos)
+        self._fluid, self._moving, self._walls = be.active_sets(st.kind, self._lists[0])
         self.rebuilds += 1
         return self._lists
 
     def evaluate(self):
         """Neighbours, then density/pressure, wall pressure and forces."""
         off, nbr = self._neighbours()
-        pa = self.particles
+        pa = self.state
         be, s = self.backend, self.scheme
         g = self.gravity
         if self.continuity:
@@ -178,23 +208,24 @@ class Simulation:
                                  self.dim, self.rho0, self.c0, s.eos, self._p_floor, self._fluid, off, nbr)
         be.wall_pressure(pa.pos, pa.rho, pa.p, pa.kind, self._wall_acc, g[0], g[1], g[2], s.wall,
                          s.kernel, self.rc, self.dim, s.eos, self.rho0, self.c0, self._walls, off, nbr)
-        be.forces(pa.pos, pa.vel, pa.rho, 1.0 / pa.rho, pa.p, pa.m, pa.kind, pa.acc, g[0], g[1], g[2],
+        be.forces(pa.pos, pa.vel, pa.rho, be.reciprocal(pa.rho), pa.p, pa.m, pa.kind, pa.acc, g[0], g[1], g[2],
                   s.kernel, self.rc, self.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha,
                   self.c0, self._moving, off, nbr)
         self._evaluated = True
+        self._stale = be.RESIDENT
 
     def density_rate(self):
         """d rho/dt (continuity + delta-SPH) at the current positions and velocities
         (the neighbour lists of the last evaluation: positions unchanged since)."""
-        pa, s = self.particles, self.scheme
-        self.backend.density_rate(pa.pos, pa.vel, pa.rho, 1.0 / pa.rho, pa.m, pa.kind, pa.drho, self.gravity[2],
+        pa, s, be = self.state, self.scheme, self.backend
+        be.density_rate(pa.pos, pa.vel, pa.rho, be.reciprocal(pa.rho), pa.m, pa.kind, pa.drho, self.gravity[2],
                                   s.kernel, self.rc, self.dim, s.delta, self.rho0, self.c0,
                                   self._fluid, *self._lists)
 
     def time_step(self) -> float:
         """min of the CFL, force and viscous limits (and ``dt_max``)."""
         s = self.scheme
-        vmax, amax = self.backend.extrema(self.particles.vel, self.particles.acc, self.particles.kind)
+        vmax, amax = self.backend.extrema(self.state.vel, self.state.acc, self.state.kind)
         dt = s.cfl * self.h / (self.c0 + vmax)
         if amax > 0:
             dt = min(dt, s.force_factor * math.sqrt(self.h / amax))
@@ -205,10 +236,11 @@ class Simulation:
         return dt
 
     def _check_state(self):
-        pa = self.particles
-        i = self.backend.first_bad(pa.pos, pa.vel, pa.rho, pa.acc, pa.kind, self.c0, self.rho0,
+        st = self.state
+        i = self.backend.first_bad(st.pos, st.vel, st.rho, st.acc, st.kind, self.c0, self.rho0,
                                    self.continuity)
         if i >= 0:
+            pa = self.particles
             raise SimulationUnstable(
                 f"run went unstable at t = {self.t:.6g} s (step {self.steps}): particle {pa.ids[i]} "
                 f"at {pa.pos[i]} has velocity {pa.vel[i]}, density {pa.rho[i]:.6g}"
@@ -244,6 +276,7 @@ class Simulation:
         if not (dt > 0.0) or not math.isfinite(dt):
             raise SimulationUnstable(f"time step {dt} at t = {self.t:.6g} s", t=self.t)
         self.integrator.step(self, dt)
+        self._stale = self.backend.RESIDENT
         self.t += dt
         self.steps += 1
         self.dt = dt
@@ -254,6 +287,9 @@ class Simulation:
         for em in self.emitters:
             changed |= em.apply(self, dt)
         if changed:
+            # open boundaries act on the host particles (``sim.particles``); a
+            # device backend gets them back here
+            self.state = self.backend.upload(self._particles)
             self.invalidate()
             self.evaluate()
         return dt

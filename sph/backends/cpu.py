@@ -10,7 +10,12 @@ moved ``skin/2`` (``sph.neighbours.build_lists``); the pair loops test
 particles it updates (fluid; fluid + buffer; walls that have moving
 neighbours): walls are most of the particles and sit together in memory, so
 looping over all particles would leave one thread idle (measured: 1.6x
-instead of 1.9x on 2 threads).  One thread per particle mirrors a GPU port.
+instead of 1.9x on 2 threads).
+
+One thread per particle: the body of every loop is its own ``*_at(i, ...)``
+function (inlined here), and the CUDA backend (``sph.backends.cuda``) runs
+the very same functions, one GPU thread per particle.  The loop-invariant
+constants are computed once per loop by ``*_constants`` for both.
 
 Loops per force evaluation:
 
@@ -19,6 +24,11 @@ Loops per force evaluation:
 * continuity schemes: ``eos_update``, ``wall_pressure``, ``forces``, and
   once per step ``density_rate`` (continuity + delta-SPH) with the half-step
   velocity, before the drift (see ``sph.integrators``).
+
+Besides the loops, a backend offers what ``sph.Simulation`` needs to keep the
+particle state where the backend computes (here: the host ``Particles``
+itself): ``upload``, ``download``, ``sort_by_cell``, ``build_lists``,
+``active_sets``, ``max_displacement``, ``copy``, ``reciprocal``.
 """
 from __future__ import annotations
 
@@ -29,11 +39,13 @@ from numba import njit, prange
 
 from sph import equations as eq
 from sph import kernels as kn
+from sph import neighbours as nb
 from sph import walls as wl
-from sph.neighbours import cell_coords
-from sph.particles import FLUID, BUFFER
+from sph.particles import BOUNDARY, BUFFER, FLUID
 
 NAME = "cpu"
+#: the particle state lives in host memory: ``Simulation.particles`` is the state
+RESIDENT = False
 
 #: floating-point relaxations for the pair loops: reciprocals, contraction
 #: (FMA), reassociation, approximate functions, no signed zeros -- but *not*
@@ -42,40 +54,267 @@ NAME = "cpu"
 #: for a given build and thread count (each particle's sum runs in one thread).
 FAST = {"arcp", "contract", "reassoc", "afn", "nsz"}
 
+#: options of the per-particle bodies: inlined into the CPU loops and the CUDA kernels
+BODY = dict(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 
+
+# ---------------------------------------------------------------------------
+# loop-invariant constants (one home for the CPU loops and the CUDA kernels)
+@njit(cache=True, inline="always", error_model="numpy")
+def pair_constants(kid, rc, dim):
+    """(rc^2, h = rc/2, eta^2 = 0.01 h^2, eps^2 = 1e-12 rc^2, sigma): what every pair loop needs."""
+    h = 0.5 * rc
+    return rc * rc, h, 0.01 * h * h, 1e-12 * rc * rc, kn.sigma(kid, rc, dim)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def forces_constants(kid, rc, dim, alpha, c0):
+    """``pair_constants`` plus the viscosity-kernel Laplacian's normalisation
+    (``kn.lap_visc`` without ``rc - r``) and ``alpha c0 h`` (artificial viscosity)."""
+    rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
+    lap = 45.0 / (math.pi * rc ** 6) if dim == 3 else 40.0 / (math.pi * rc ** 5)
+    return rc2, h, eta2, eps2, sk, lap, alpha * c0 * h
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def density_rate_constants(kid, rc, dim, delta, rho0, c0, gz):
+    """``pair_constants`` plus ``dc = 2 delta h c0`` and ``hyd = rho0 (-gz) / c0^2``
+    (the delta-SPH term and its hydrostatic correction, ``eq.delta_term``)."""
+    rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
+    return rc2, eta2, eps2, sk, 2.0 * delta * h * c0, rho0 * (-gz) / (c0 * c0)
+
+
+# ---------------------------------------------------------------------------
+# per-particle bodies
+@njit(**BODY)
+def summation_density_at(i, pos, m, kind, rho, p, kid, rc, rc2, sk, rho0, c0, eos_id, p_floor,
+                         nbr_off, nbr):
+    if kind[i] != FLUID:
+        return
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    s = m[i] * kn.w_s(kid, 0.0, rc, sk)   # self contribution (lists exclude j = i)
+    for k in range(nbr_off[i], nbr_off[i + 1]):
+        j = nbr[k]
+        dx = xi - pos[j, 0]
+        dy = yi - pos[j, 1]
+        dz = zi - pos[j, 2]
+        r2 = dx * dx + dy * dy + dz * dz
+        if r2 < rc2:
+            s += m[j] * kn.w_s(kid, math.sqrt(r2), rc, sk)
+    rho[i] = s
+    p[i] = max(eq.eos(eos_id, s, rho0, c0), p_floor)
+
+
+@njit(**BODY)
+def eos_at(i, rho, kind, p, eos_id, rho0, c0, p_floor):
+    if kind[i] == FLUID:
+        p[i] = max(eq.eos(eos_id, rho[i], rho0, c0), p_floor)
+
+
+@njit(**BODY)
+def wall_pressure_at(i, pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, eos_id, rho0, c0,
+                     nbr_off, nbr):
+    """(bx, by, bz) = g - a_wall: the body force seen in the wall's frame."""
+    if kind[i] == FLUID:
+        return
+    hydro = mode != wl.EQ11
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    num = 0.0
+    den = 0.0
+    for k in range(nbr_off[i], nbr_off[i + 1]):
+        j = nbr[k]
+        if kind[j] != FLUID:
+            continue
+        dx = xi - pos[j, 0]
+        dy = yi - pos[j, 1]
+        dz = zi - pos[j, 2]
+        r2 = dx * dx + dy * dy + dz * dz
+        if r2 < rc2:
+            r = math.sqrt(r2)
+            wt = kn.w_s(kid, r, rc, sk) if mode == wl.ADAMI else rc - r   # wl.wall_weight
+            pj = p[j]
+            if hydro:
+                pj += rho[j] * (bx * dx + by * dy + bz * dz)
+            num += pj * wt
+            den += wt
+    if den > 0.0:
+        pw = num / den
+    else:
+        pw = 0.0
+    p[i] = pw
+    rho[i] = eq.rho_from_p(eos_id, pw, rho0, c0)
+
+
+@njit(**BODY)
+def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, rc2, h, eta2, eps2, sk,
+              lap, avc, pg, laminar, mu, alpha, nbr_off, nbr):
+    ki = kind[i]
+    if ki != FLUID and ki != BUFFER:
+        acc[i, 0] = 0.0
+        acc[i, 1] = 0.0
+        acc[i, 2] = 0.0
+        return
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    ui = vel[i, 0]
+    vi = vel[i, 1]
+    wi = vel[i, 2]
+    rhoi = rho[i]
+    iri = inv_rho[i]
+    pi = p[i]
+    pi_r2 = pi * iri * iri
+    ax = gx
+    ay = gy
+    az = gz
+    for k in range(nbr_off[i], nbr_off[i + 1]):
+        j = nbr[k]
+        dx = xi - pos[j, 0]
+        dy = yi - pos[j, 1]
+        dz = zi - pos[j, 2]
+        r2 = dx * dx + dy * dy + dz * dz
+        if r2 >= rc2 or r2 < eps2:
+            continue
+        r = math.sqrt(r2)
+        dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
+        mj = m[j]
+        irj = inv_rho[j]
+        du = ui - vel[j, 0]
+        dv = vi - vel[j, 1]
+        dw_ = wi - vel[j, 2]
+        vdotx = du * dx + dv * dy + dw_ * dz
+        # eq.pressure_coef with the reciprocals precomputed
+        if pg == eq.PG_MEAN:
+            coef = 0.5 * (pi + p[j]) * iri * irj
+        else:
+            coef = pi_r2 + p[j] * irj * irj
+        if alpha > 0.0 and vdotx < 0.0:
+            # eq.artificial_viscosity
+            coef += -avc * vdotx / (r2 + eta2) * 2.0 / (rhoi + rho[j])
+        f = mj * coef * dwr
+        ax -= f * dx
+        ay -= f * dy
+        az -= f * dz
+        if laminar == eq.LAM_MULLER:
+            lv = mu * mj * lap * (rc - r) * iri * irj   # kn.lap_visc
+            ax -= lv * du
+            ay -= lv * dv
+            az -= lv * dw_
+        elif laminar == eq.LAM_MORRIS:
+            lv = mj * eq.morris_coef(mu, dwr, r2, h, rhoi, rho[j])
+            ax += lv * du
+            ay += lv * dv
+            az += lv * dw_
+    acc[i, 0] = ax
+    acc[i, 1] = ay
+    acc[i, 2] = az
+
+
+@njit(**BODY)
+def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, kid, rc, rc2, eta2, eps2, sk, delta, dc, hyd,
+                    nbr_off, nbr):
+    """``dc``, ``hyd``: see ``density_rate_constants``."""
+    if kind[i] != FLUID:
+        drho[i] = 0.0
+        return
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    ui = vel[i, 0]
+    vi = vel[i, 1]
+    wi = vel[i, 2]
+    rhoi = rho[i]
+    dcont = 0.0
+    ddiff = 0.0
+    for k in range(nbr_off[i], nbr_off[i + 1]):
+        j = nbr[k]
+        dx = xi - pos[j, 0]
+        dy = yi - pos[j, 1]
+        dz = zi - pos[j, 2]
+        r2 = dx * dx + dy * dy + dz * dz
+        if r2 >= rc2 or r2 < eps2:
+            continue
+        r = math.sqrt(r2)
+        dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
+        vj = m[j] * inv_rho[j]
+        vdotx = (ui - vel[j, 0]) * dx + (vi - vel[j, 1]) * dy + (wi - vel[j, 2]) * dz
+        t = vj * dwr
+        dcont += t * vdotx
+        if delta > 0.0 and kind[j] == FLUID:
+            psi = (rho[j] - rhoi) - hyd * (zi - pos[j, 2])
+            ddiff -= dc * psi * t * r2 / (r2 + eta2)
+    drho[i] = rhoi * dcont + ddiff
+
+
+@njit(**BODY)
+def speeds_at(i, vel, acc):
+    """(|v_i|, |a_i|)."""
+    return (math.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2),
+            math.sqrt(acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2))
+
+
+@njit(**BODY)
+def is_bad_at(i, pos, vel, rho, acc, kind, vlim, rho0, check_rho):
+    """True if fluid particle ``i`` is not finite, faster than ``vlim`` or (if
+    ``check_rho``) compressed/expanded by more than 50 %."""
+    if kind[i] != FLUID:
+        return False
+    s = 0.0
+    for k in range(3):
+        s += pos[i, k] + vel[i, k] + acc[i, k]
+    if not math.isfinite(s) or not math.isfinite(rho[i]):
+        return True
+    if vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2 > vlim * vlim:
+        return True
+    if check_rho and abs(rho[i] / rho0 - 1.0) > 0.5:
+        return True
+    return False
+
+
+@njit(**BODY)
+def kick_at(i, vel, acc, kind, half_dt):
+    if kind[i] == FLUID:
+        vel[i, 0] += half_dt * acc[i, 0]
+        vel[i, 1] += half_dt * acc[i, 1]
+        vel[i, 2] += half_dt * acc[i, 2]
+
+
+@njit(**BODY)
+def kick_density_at(i, rho, drho, kind, half_dt):
+    if kind[i] == FLUID:
+        rho[i] += half_dt * drho[i]
+
+
+@njit(**BODY)
+def drift_at(i, pos, vel, kind, dt):
+    """Fluid and buffer particles move; fixed boundary particles do not."""
+    if kind[i] == FLUID or kind[i] == BUFFER:
+        pos[i, 0] += dt * vel[i, 0]
+        pos[i, 1] += dt * vel[i, 1]
+        pos[i, 2] += dt * vel[i, 2]
+
+
+# ---------------------------------------------------------------------------
+# loops
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST)
 def summation_density(pos, m, kind, rho, p, kid, rc, dim, rho0, c0, eos_id, p_floor,
                       active, nbr_off, nbr):
     """rho_i = sum_j m_j W(r_ij) over all particles (self included), fluid only;
     then p_i from the equation of state, not below ``p_floor``."""
-    n = pos.shape[0]
-    rc2 = rc * rc
-    sk = kn.sigma(kid, rc, dim)
+    rc2, _, _, _, sk = pair_constants(kid, rc, dim)
     for ii in prange(active.shape[0]):
-        i = active[ii]
-        if kind[i] != FLUID:
-            continue
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        zi = pos[i, 2]
-        s = m[i] * kn.w_s(kid, 0.0, rc, sk)   # self contribution (lists exclude j = i)
-        for k in range(nbr_off[i], nbr_off[i + 1]):
-            j = nbr[k]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 < rc2:
-                s += m[j] * kn.w_s(kid, math.sqrt(r2), rc, sk)
-        rho[i] = s
-        p[i] = max(eq.eos(eos_id, s, rho0, c0), p_floor)
+        summation_density_at(active[ii], pos, m, kind, rho, p, kid, rc, rc2, sk, rho0, c0, eos_id, p_floor,
+                             nbr_off, nbr)
 
 
 @njit(cache=True)
 def eos_update(rho, kind, p, eos_id, rho0, c0, p_floor):
     for i in range(rho.shape[0]):
-        if kind[i] == FLUID:
-            p[i] = max(eq.eos(eos_id, rho[i], rho0, c0), p_floor)
+        eos_at(i, rho, kind, p, eos_id, rho0, c0, p_floor)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST)
@@ -84,44 +323,13 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
     """Pressure and density of every non-fluid particle from the fluid around it
     (``sph.walls``).  ``wall_acc`` is the acceleration of moving walls (zero for
     fixed walls, used by the Adami term)."""
-    n = pos.shape[0]
-    rc2 = rc * rc
-    hydro = mode != wl.EQ11
-    sk = kn.sigma(kid, rc, dim)
+    rc2, _, _, _, sk = pair_constants(kid, rc, dim)
+    bx = gx - wall_acc[0]
+    by = gy - wall_acc[1]
+    bz = gz - wall_acc[2]
     for ii in prange(active.shape[0]):
-        i = active[ii]
-        if kind[i] == FLUID:
-            continue
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        zi = pos[i, 2]
-        bx = gx - wall_acc[0]
-        by = gy - wall_acc[1]
-        bz = gz - wall_acc[2]
-        num = 0.0
-        den = 0.0
-        for k in range(nbr_off[i], nbr_off[i + 1]):
-            j = nbr[k]
-            if kind[j] != FLUID:
-                continue
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 < rc2:
-                r = math.sqrt(r2)
-                wt = kn.w_s(kid, r, rc, sk) if mode == wl.ADAMI else rc - r   # wl.wall_weight
-                pj = p[j]
-                if hydro:
-                    pj += rho[j] * (bx * dx + by * dy + bz * dz)
-                num += pj * wt
-                den += wt
-        if den > 0.0:
-            pw = num / den
-        else:
-            pw = 0.0
-        p[i] = pw
-        rho[i] = eq.rho_from_p(eos_id, pw, rho0, c0)
+        wall_pressure_at(active[ii], pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, eos_id, rho0, c0,
+                         nbr_off, nbr)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST)
@@ -131,76 +339,10 @@ def forces(pos, vel, rho, inv_rho, p, m, kind, acc,
     """Acceleration of fluid and buffer particles (gravity, pressure gradient,
     artificial and laminar viscosity) -- one pass over the neighbours.
     ``inv_rho = 1/rho`` is precomputed so that the pair loop multiplies."""
-    n = pos.shape[0]
-    rc2 = rc * rc
-    h = 0.5 * rc
-    eta2 = 0.01 * h * h
-    eps2 = 1e-12 * rc2
-    sk = kn.sigma(kid, rc, dim)
-    lap = 45.0 / (math.pi * rc ** 6) if dim == 3 else 40.0 / (math.pi * rc ** 5)
-    avc = alpha * c0 * h
+    rc2, h, eta2, eps2, sk, lap, avc = forces_constants(kid, rc, dim, alpha, c0)
     for ii in prange(active.shape[0]):
-        i = active[ii]
-        ki = kind[i]
-        if ki != FLUID and ki != BUFFER:
-            acc[i, 0] = 0.0
-            acc[i, 1] = 0.0
-            acc[i, 2] = 0.0
-            continue
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        zi = pos[i, 2]
-        ui = vel[i, 0]
-        vi = vel[i, 1]
-        wi = vel[i, 2]
-        rhoi = rho[i]
-        iri = inv_rho[i]
-        pi = p[i]
-        pi_r2 = pi * iri * iri
-        ax = gx
-        ay = gy
-        az = gz
-        for k in range(nbr_off[i], nbr_off[i + 1]):
-            j = nbr[k]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= rc2 or r2 < eps2:
-                continue
-            r = math.sqrt(r2)
-            dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
-            mj = m[j]
-            irj = inv_rho[j]
-            du = ui - vel[j, 0]
-            dv = vi - vel[j, 1]
-            dw_ = wi - vel[j, 2]
-            vdotx = du * dx + dv * dy + dw_ * dz
-            # eq.pressure_coef with the reciprocals precomputed
-            if pg == eq.PG_MEAN:
-                coef = 0.5 * (pi + p[j]) * iri * irj
-            else:
-                coef = pi_r2 + p[j] * irj * irj
-            if alpha > 0.0 and vdotx < 0.0:
-                # eq.artificial_viscosity
-                coef += -avc * vdotx / (r2 + eta2) * 2.0 / (rhoi + rho[j])
-            f = mj * coef * dwr
-            ax -= f * dx
-            ay -= f * dy
-            az -= f * dz
-            if laminar == eq.LAM_MULLER:
-                lv = mu * mj * lap * (rc - r) * iri * irj   # kn.lap_visc
-                ax -= lv * du
-                ay -= lv * dv
-                az -= lv * dw_
-            elif laminar == eq.LAM_MORRIS:
-                lv = mj * eq.morris_coef(mu, dwr, r2, h, rhoi, rho[j])
-                ax += lv * du
-                ay += lv * dv
-                az += lv * dw_
-        acc[i, 0] = ax
-        acc[i, 1] = ay
-        acc[i, 2] = az
+        forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, rc2, h, eta2, eps2,
+                  sk, lap, avc, pg, laminar, mu, alpha, nbr_off, nbr)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST)
@@ -208,46 +350,10 @@ def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta,
                  active, nbr_off, nbr):
     """d rho/dt of fluid particles: continuity ``rho_i sum_j V_j v_ij . grad W``
     plus delta-SPH density diffusion over fluid neighbours (``eq.delta_term``)."""
-    n = pos.shape[0]
-    rc2 = rc * rc
-    h = 0.5 * rc
-    eta2 = 0.01 * h * h
-    eps2 = 1e-12 * rc2
-    sk = kn.sigma(kid, rc, dim)
-    dc = 2.0 * delta * h * c0
-    hyd = rho0 * (-gz) / (c0 * c0)
+    rc2, eta2, eps2, sk, dc, hyd = density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
     for ii in prange(active.shape[0]):
-        i = active[ii]
-        if kind[i] != FLUID:
-            drho[i] = 0.0
-            continue
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        zi = pos[i, 2]
-        ui = vel[i, 0]
-        vi = vel[i, 1]
-        wi = vel[i, 2]
-        rhoi = rho[i]
-        dcont = 0.0
-        ddiff = 0.0
-        for k in range(nbr_off[i], nbr_off[i + 1]):
-            j = nbr[k]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= rc2 or r2 < eps2:
-                continue
-            r = math.sqrt(r2)
-            dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
-            vj = m[j] * inv_rho[j]
-            vdotx = (ui - vel[j, 0]) * dx + (vi - vel[j, 1]) * dy + (wi - vel[j, 2]) * dz
-            t = vj * dwr
-            dcont += t * vdotx
-            if delta > 0.0 and kind[j] == FLUID:
-                psi = (rho[j] - rhoi) - hyd * (zi - pos[j, 2])
-                ddiff -= dc * psi * t * r2 / (r2 + eta2)
-        drho[i] = rhoi * dcont + ddiff
+        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, rc2, eta2, eps2, sk, delta,
+                        dc, hyd, nbr_off, nbr)
 
 
 @njit(cache=True)
@@ -257,8 +363,7 @@ def extrema(vel, acc, kind):
     amax = 0.0
     for i in range(vel.shape[0]):
         if kind[i] == FLUID:
-            v = math.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
-            a = math.sqrt(acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2)
+            v, a = speeds_at(i, vel, acc)
             vmax = max(vmax, v)
             amax = max(amax, a)
     return vmax, amax
@@ -271,16 +376,7 @@ def first_bad(pos, vel, rho, acc, kind, vlim, rho0, check_rho):
     variable) compressed/expanded by more than 50 %; -1 if none.  Summation
     density is legitimately low for splashes and is not checked."""
     for i in range(pos.shape[0]):
-        if kind[i] != FLUID:
-            continue
-        s = 0.0
-        for k in range(3):
-            s += pos[i, k] + vel[i, k] + acc[i, k]
-        if not math.isfinite(s) or not math.isfinite(rho[i]):
-            return i
-        if vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2 > vlim * vlim:
-            return i
-        if check_rho and abs(rho[i] / rho0 - 1.0) > 0.5:
+        if is_bad_at(i, pos, vel, rho, acc, kind, vlim, rho0, check_rho):
             return i
     return -1
 
@@ -288,32 +384,26 @@ def first_bad(pos, vel, rho, acc, kind, vlim, rho0, check_rho):
 @njit(cache=True)
 def kick(vel, acc, kind, half_dt):
     for i in range(vel.shape[0]):
-        if kind[i] == FLUID:
-            vel[i, 0] += half_dt * acc[i, 0]
-            vel[i, 1] += half_dt * acc[i, 1]
-            vel[i, 2] += half_dt * acc[i, 2]
+        kick_at(i, vel, acc, kind, half_dt)
 
 
 @njit(cache=True)
 def kick_density(rho, drho, kind, half_dt):
     for i in range(rho.shape[0]):
-        if kind[i] == FLUID:
-            rho[i] += half_dt * drho[i]
+        kick_density_at(i, rho, drho, kind, half_dt)
 
 
 @njit(cache=True)
 def drift(pos, vel, kind, dt):
     """Fluid and buffer particles move; fixed boundary particles do not."""
     for i in range(pos.shape[0]):
-        if kind[i] == FLUID or kind[i] == BUFFER:
-            pos[i, 0] += dt * vel[i, 0]
-            pos[i, 1] += dt * vel[i, 1]
-            pos[i, 2] += dt * vel[i, 2]
+        drift_at(i, pos, vel, kind, dt)
 
 
 @njit(cache=True)
 def energies(pos, vel, rho, m, kind, gx, gy, gz, eos_id, rho0, c0, p_floor):
-    """(kinetic, potential, elastic, fluid mass) of the fluid (serial: deterministic)."""
+    """(kinetic, potential, elastic, fluid mass) of the fluid (serial: deterministic).
+    Always called with host arrays (an output-time quantity), whatever the backend."""
     ek = 0.0
     ep = 0.0
     ee = 0.0
@@ -329,5 +419,40 @@ def energies(pos, vel, rho, m, kind, gx, gy, gz, eos_id, rho0, c0, p_floor):
     return ek, ep, ee, mass
 
 
-def empty_wall_acc():
-    return np.zeros(3)
+# ---------------------------------------------------------------------------
+# state and neighbours (the host arrays are the state)
+def upload(particles):
+    """The state the loops work on: on the CPU, the host ``Particles`` themselves."""
+    return particles
+
+
+def download(state, particles) -> None:
+    """Bring ``particles`` up to date with ``state`` (nothing to do on the CPU)."""
+
+
+def sort_by_cell(state, cells, on_outside):
+    """Re-sort every particle array by cell (stable).  If some particle is outside
+    the grid, ``on_outside()`` is called first, before any re-ordering (it raises)."""
+    order, outside = cells.sort(state.pos)
+    if outside:
+        on_outside()
+    state.permute(order)
+
+
+build_lists = nb.build_lists
+max_displacement = nb.max_displacement
+
+
+def active_sets(kind, off):
+    """Index arrays of the particles each loop updates: fluid; fluid and buffer
+    (everything that moves); walls and buffer with moving neighbours."""
+    return (np.nonzero(kind == FLUID)[0], np.nonzero(kind != BOUNDARY)[0],
+            np.nonzero((kind != FLUID) & (off[1:] > off[:-1]))[0])
+
+
+def copy(a):
+    return a.copy()
+
+
+def reciprocal(a):
+    return 1.0 / a
