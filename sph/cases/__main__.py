@@ -1,4 +1,4 @@
-"""python -m sph.cases NAME [--dim 2|3] [--dx M] [--scheme paper|stable] [--backend cpu]
+"""python -m sph.cases NAME [--dim 2|3] [--dx M] [--scheme paper|stable] [--backend cpu|cuda]
 [--t-end S] --out DIR
 
 Cases: hydrostatic (--depth H), dam_break (--width A --height H [--length L]),
@@ -7,7 +7,8 @@ Every case writes run.json (fluid, boundary, steps, wall_s, ...) and log.csv
 (t_s, kinetic_energy_j, mass_kg, dt_s, ...); hydrostatic writes pressure.csv
 (depth_m, pressure_pa), dam_break front.csv (t_s, front_x_m), roadway pieces
 outflow.csv (per absorber and interval: mass and momentum that left).
-Exit status 0 on success, 2 on bad input, 1 when the run goes unstable.
+Exit status 0 on success, 2 on bad input (also: --backend cuda without a GPU),
+1 when the run goes unstable.
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import math
 import os
 import sys
 
-from sph import io, schemes
+from sph import backends, io, schemes
 from sph.simulation import SimulationUnstable
 
 CASES = ("hydrostatic", "dam_break", "roadway", "dip", "t_junction", "y_junction", "obstacle")
@@ -28,7 +29,8 @@ def parser():
     p.add_argument("--dim", type=int, choices=(2, 3), default=2)
     p.add_argument("--dx", type=float, default=None, help="particle spacing (m)")
     p.add_argument("--scheme", choices=("paper", "stable"), default="stable")
-    p.add_argument("--backend", choices=("cpu",), default="cpu")
+    p.add_argument("--backend", choices=backends.BACKENDS, default="cpu",
+                   help="cuda: NVIDIA GPU through numba-cuda (pip install 'mineflood[cuda]')")
     p.add_argument("--t-end", type=float, default=None, help="physical end time (s)")
     p.add_argument("--out", required=True)
     p.add_argument("--depth", type=float, default=0.2, help="hydrostatic: water depth H (m)")
@@ -53,6 +55,7 @@ def run(args):
     for name in ("dx", "t_end", "depth", "width", "height", "length", "log_interval", "snapshot_interval"):
         _finite(name.replace("_", "-"), getattr(args, name))
     scheme = schemes.get(args.scheme)
+    backends.get(args.backend)   # fail before any work if it cannot run here
     os.makedirs(args.out, exist_ok=True)
     observers = []
     if args.name == "hydrostatic":
@@ -75,6 +78,7 @@ def run(args):
         sim = case.setup(scheme, piece=piece, dim=args.dim if piece in ("straight", "dip") else 3, dx=dx,
                          length=args.length or 4.0, slope=args.slope, arched=args.arched)
         t_end = 2.0 if args.t_end is None else args.t_end
+    sim.use_backend(args.backend)
     log = io.EnergyLog(interval=args.log_interval or t_end / 100)
     observers.append(log)
     if args.snapshot_interval:

@@ -1,0 +1,190 @@
+"""The CUDA backend gives the CPU backend's results: small cases run on both, the
+CUDA kernels under numba-cuda's simulator (CI has no GPU).
+
+The simulator must be switched on before numba.cuda is first imported
+(numba-cuda reads ``NUMBA_ENABLE_CUDASIM`` once, at import), and it would turn
+numba.cuda into the simulator for every other test of the session.  So the
+runs happen in one subprocess (this file run as a script) that prints its
+measurements as JSON; the tests below judge them.
+
+Precision and tolerance.  Both backends compute in float64 and, by design,
+evaluate the same per-particle functions on the same cell-sorted order with the
+same neighbour lists, so every sum has the same terms in the same order.  What
+can differ is how each compiled body fuses multiply-adds and (CPU fast-math)
+reassociates: a few ulp (~1e-16 relative) per operation.  Over the few steps
+run here that stays far below 1e-12 of each quantity's scale (dx for
+positions, c0 for velocities, rho0 for densities, rho0 c0^2 for pressures);
+measured: at most ~1e-14 (see the report printed by ``python
+tests/test_sph_cuda_sim.py``).  Any real defect (a missed or extra neighbour,
+a wrong sort, a kernel that skips particles) moves results by 1e-4 or more.
+"""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+TOL = 1e-12          # of each quantity's scale: see the module docstring
+STEPS = 3
+
+
+def _cases():
+    """(name, CPU simulation factory) -- a few hundred particles each: the
+    simulator runs each GPU thread as a Python thread."""
+    import numpy as np
+
+    from sph import schemes
+    from sph.cases import dam_break as db
+    from sph.cases import hydrostatic as hs
+    from sph.cases import roadway as rw
+    from sph.open_boundaries import Absorber
+    from sph.particles import BUFFER
+
+    def dam(name):
+        def make():
+            return db.setup(schemes.get(name), dim=2, dx=0.01, width=0.03)
+        return make
+
+    def tank_3d():
+        return hs.setup(schemes.paper(), dim=3, dx=0.01, depth=0.02, width=0.02)
+
+    def inflow():
+        """Roadway with an emitter and absorbers; the buffer is moved almost onto the
+        emitter face and an extra absorber cuts the fluid, so that particles are
+        emitted and absorbed within the first steps."""
+        sim = rw.setup(schemes.stable(), piece="straight", dim=2, dx=0.05, length=0.6)
+        pa = sim.particles
+        em = sim.emitters[0]
+        pa.pos[pa.kind == BUFFER] += 0.49 * sim.dx * em.n
+        sim.absorbers.append(Absorber(np.median(pa.pos[pa.kind == 0], axis=0), (1.0, 0.0, 0.0), name="cut"))
+        sim.particles = pa
+        return sim
+
+    return {"stable_2d": dam("stable"), "paper_2d": dam("paper"), "paper_3d": tank_3d,
+            "open_boundaries_2d": inflow}
+
+
+def _state(sim):
+    import numpy as np
+
+    pa = sim.particles
+    o = np.argsort(pa.ids)
+    return {f: getattr(pa, f)[o] for f in ("ids", "pos", "vel", "rho", "p")}
+
+
+def _compare(make, steps):
+    import time
+
+    import numpy as np
+
+    out = {}
+    res = {}
+    for backend in ("cpu", "cuda"):
+        t0 = time.perf_counter()
+        sim = make()
+        sim.use_backend(backend)
+        sim.evaluate()
+        first_order = sim.particles.ids.copy()
+        for k in range(steps):
+            sim.step()
+            if k == 1:               # a second cell sort, of moved particles
+                sim.invalidate()
+                sim.evaluate()
+        res[backend] = (sim, _state(sim), first_order, sim.energies())
+        out[f"{backend}_s"] = time.perf_counter() - t0
+    (a, sa, oa, ea), (b, sb, ob, eb) = res["cpu"], res["cuda"]
+    scale = {"pos": a.dx, "vel": a.c0, "rho": a.rho0, "p": a.rho0 * a.c0 ** 2}
+    out.update(n=int(a.particles.n), n_cuda=int(b.particles.n), steps=a.steps, rebuilds=a.rebuilds,
+               rebuilds_cuda=b.rebuilds, same_sort=bool(np.array_equal(oa, ob)),
+               same_ids=bool(np.array_equal(sa["ids"], sb["ids"])), t=a.t, t_cuda=b.t,
+               emitted=sum(e.n_emitted for e in a.emitters),
+               emitted_cuda=sum(e.n_emitted for e in b.emitters),
+               absorbed_kg=sum(ab.mass_total for ab in a.absorbers),
+               absorbed_kg_cuda=sum(ab.mass_total for ab in b.absorbers),
+               # energies against the largest of them (the potential energy): the kinetic
+               # and elastic energies of a nearly resting start are themselves near zero
+               energy_rel=max(abs(ea[k] - eb[k]) for k in ea) / max(abs(v) for v in ea.values()))
+    for f, s in scale.items():
+        out[f"{f}_max_abs"] = float(np.abs(sa[f] - sb[f]).max()) if out["same_ids"] else float("inf")
+        out[f"{f}_rel_scale"] = out[f"{f}_max_abs"] / s
+    return out
+
+
+def main():
+    """Runs in the subprocess, with NUMBA_ENABLE_CUDASIM=1."""
+    # the simulator hands the GIL between its thread per GPU thread; a short switch
+    # interval makes that 2-3x faster (measured), and changes no arithmetic
+    sys.setswitchinterval(1e-4)
+    import numba
+
+    import sph.backends.cuda as cb
+
+    assert cb.SIMULATOR, "run with NUMBA_ENABLE_CUDASIM=1"
+    launched = {}
+    run = cb._run
+
+    def recording_run(kernel, blocks, tpb, *args):
+        sig = tuple(numba.typeof(a) for a in args)
+        launched.setdefault(kernel.py_func.__name__, set()).add(str(sig))
+        return run(kernel, blocks, tpb, *args)
+
+    cb._run = recording_run
+    report = {name: _compare(make, STEPS) for name, make in _cases().items()}
+    report["launched"] = {k: sorted(v) for k, v in launched.items()}
+    print(json.dumps(report))
+
+
+@pytest.fixture(scope="module")
+def report():
+    env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", NUMBA_NUM_THREADS="1")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    p = subprocess.run([sys.executable, os.path.abspath(__file__)], env=env, capture_output=True, text=True,
+                       timeout=600, cwd=root)
+    assert p.returncode == 0, p.stderr[-4000:]
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+CASES = ("stable_2d", "paper_2d", "paper_3d", "open_boundaries_2d")
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_cuda_sorts_particles_into_the_cpu_order(report, case):
+    # the device counting sort (atomics, then each cell sorted by old index) must give
+    # exactly the CPU's stable counting sort: the same order, hence the same sums
+    r = report[case]
+    assert r["same_sort"] and r["same_ids"]
+    assert r["rebuilds"] == r["rebuilds_cuda"] >= 2
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_cuda_state_matches_cpu_to_rounding(report, case):
+    r = report[case]
+    assert r["steps"] == STEPS and r["n"] == r["n_cuda"]
+    assert abs(r["t"] - r["t_cuda"]) <= TOL * r["t"]      # the same adaptive steps
+    for f in ("pos", "vel", "rho", "p"):
+        assert r[f"{f}_rel_scale"] <= TOL, (f, r[f"{f}_max_abs"])
+    assert r["energy_rel"] <= TOL
+
+
+def test_open_boundaries_emit_and_absorb_the_same_particles(report):
+    r = report["open_boundaries_2d"]
+    assert r["emitted"] > 0 and r["emitted"] == r["emitted_cuda"]
+    assert r["absorbed_kg"] > 0 and r["absorbed_kg"] == r["absorbed_kg_cuda"]
+
+
+def test_every_kernel_runs_with_its_declared_signature(report):
+    # the PTX test compiles cuda.signatures(); a run must launch every kernel with
+    # exactly those argument types, or that test would check something else
+    import sph.backends.cuda as cb   # imports numba.cuda, not the simulator: only names are read
+
+    declared = {k: {str(tuple(s)) for s in sigs} for k, sigs in cb.signatures().items()}
+    launched = {k: set(v) for k, v in report["launched"].items()}
+    assert set(launched) == set(declared) == set(cb.KERNELS)
+    for k, sigs in launched.items():
+        assert sigs <= declared[k], (k, sigs - declared[k])
+
+
+if __name__ == "__main__":
+    main()
