@@ -132,18 +132,35 @@ def main():
     cb._run = recording_run
     report = {name: _compare(make, STEPS) for name, make in _cases().items()}
     report["launched"] = {k: sorted(v) for k, v in launched.items()}
+    report["gpu_check"] = _gpu_check_smoke(sys.argv[1])
     print(json.dumps(report))
 
 
+def _gpu_check_smoke(out):
+    """benchmarks/gpu_check.py --smoke, in this simulator process."""
+    import contextlib
+    import io
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
+    import gpu_check
+
+    with contextlib.redirect_stdout(io.StringIO()):     # stdout carries the JSON report
+        rc = gpu_check.main(["--smoke", out])
+    return {"rc": rc, "files": sorted(os.listdir(out))}
+
+
 @pytest.fixture(scope="module")
-def report():
+def report(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("gpu_check"))
     env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", NUMBA_NUM_THREADS="1")
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
-    p = subprocess.run([sys.executable, os.path.abspath(__file__)], env=env, capture_output=True, text=True,
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), out], env=env, capture_output=True, text=True,
                        timeout=600, cwd=root)
     assert p.returncode == 0, p.stderr[-4000:]
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    r = json.loads(p.stdout.strip().splitlines()[-1])
+    r["gpu_check_out"] = out
+    return r
 
 
 CASES = ("stable_2d", "paper_2d", "paper_3d", "open_boundaries_2d")
@@ -184,6 +201,18 @@ def test_every_kernel_runs_with_its_declared_signature(report):
     assert set(launched) == set(declared) == set(cb.KERNELS)
     for k, sigs in launched.items():
         assert sigs <= declared[k], (k, sigs - declared[k])
+
+
+def test_gpu_check_smoke_run_checks_cuda_against_cpu_and_writes_its_table(report):
+    # benchmarks/gpu_check.py --smoke: the GPU script end to end on a tiny case
+    # (exit 0 only if its CUDA-vs-CPU check passed), table and JSON in the directory given
+    assert report["gpu_check"] == {"rc": 0, "files": ["gpu_check.json", "gpu_check.md"]}
+    with open(os.path.join(report["gpu_check_out"], "gpu_check.json")) as f:
+        res = json.load(f)
+    (row,) = res["rows"]
+    assert res["ok"] and max(row["max_diff_over_scale"].values()) <= TOL
+    with open(os.path.join(report["gpu_check_out"], "gpu_check.md")) as f:
+        assert "| particles |" in f.read()
 
 
 if __name__ == "__main__":
