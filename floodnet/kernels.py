@@ -579,7 +579,12 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     nlist = n_list_buf[:nnl]
 
     # --- nested Newton (Casulli & Zanolli 2012) for V(eta) + T eta = b
-    status = _nested_newton(net, topo, st, wk, r_list, nlist, tol, acc[6:])
+    # warm start first (cheap where surcharged volumes change little); if that fails, the
+    # cold start, whose convergence Casulli & Zanolli prove, from the same old levels
+    status = _nested_newton(net, topo, st, wk, r_list, nlist, tol, acc[6:], True)
+    if status >= 0:
+        acc[8] += 1.0
+        status = _nested_newton(net, topo, st, wk, r_list, nlist, tol, acc[6:], False)
     if status >= 0:
         return ERR_NEWTON, dt, status
 
@@ -696,12 +701,20 @@ DG_MIN = 1e-9   # m^2: keeps the Jacobian regular where a volume is dry and unco
 
 
 @jit
-def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats):
+def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm):
     """Solve V(eta) + T eta = b. Returns -1 on success, else the volume that failed.
 
     Outer iterations linearise the concave part V2 of V = V1 - V2 at eta^k; inner
-    Newton iterations solve the convex remainder. Both converge monotonically
-    (Casulli & Zanolli 2012) so a fixed iteration cap is a safe failure detector.
+    Newton iterations solve the convex remainder. From the cold start (V2 = 0, every
+    volume below its peak) both converge monotonically (Casulli & Zanolli 2012), so a
+    fixed iteration cap is a safe failure detector.
+
+    ``warm``: the first outer iterate linearises V2 at the old levels instead. Where a
+    pressurised roadway's level hardly moves in a step this is already the solution's
+    linearisation and one outer iteration suffices (3 -> 1 on a surcharged mine), but
+    monotone convergence is not guaranteed: the caller falls back to the cold start when
+    this returns a failure. A non-finite increment counts as a failure, never as
+    convergence.
     """
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
     (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
@@ -728,6 +741,29 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats):
         v = nlist[k]
         V2k[v] = 0.0
         P2k[v] = 0.0
+    if warm:
+        for kk in range(nrl):
+            rd = r_list[kk]
+            c0 = r_cell0[rd]
+            for i in range(c0, c0 + r_ncell[rd]):
+                _set_v2(i, etak, net, V2k, P2k)
+        for k in range(nnl):
+            _set_v2(nlist[k], etak, net, V2k, P2k)
+    # a volume that at least doubles in the step (a wetting front) starts from the level
+    # that would hold its new water on its own: from its old, nearly dry level Newton
+    # would overshoot (the plan area is ~0 at a dry floor) and then only halve its
+    # way back down, 5 to 10 iterations for the whole network
+    vol = net[0]
+    for kk in range(nrl):
+        rd = r_list[kk]
+        c0 = r_cell0[rd]
+        for i in range(c0, c0 + r_ncell[rd]):
+            if b[i] > 2.0 * V[i]:
+                etak[i] = level_holding(i, b[i], etak[i], vol)
+    for k in range(nnl):
+        v = nlist[k]
+        if b[v] > 2.0 * V[v]:
+            etak[v] = level_holding(v, b[v], etak[v], vol)
     for outer in range(40):
         if outer > 0:
             # linearise V2 at the outer iterate
@@ -773,18 +809,24 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats):
             stats[1] += its
             dmax = 0.0
             emax = 0.0
+            # max() may drop a NaN; a NaN in any increment makes this sum NaN
+            probe = 0.0
             for kk in range(nrl):
                 rd = r_list[kk]
                 c0 = r_cell0[rd]
                 for i in range(c0, c0 + r_ncell[rd]):
                     etak[i] += delta[i]
+                    probe += delta[i]
                     dmax = max(dmax, abs(delta[i]))
                     emax = max(emax, abs(etak[i]))
             for k in range(nnl):
                 v = nlist[k]
                 etak[v] += delta[v]
+                probe += delta[v]
                 dmax = max(dmax, abs(delta[v]))
                 emax = max(emax, abs(etak[v]))
+            if not (math.isfinite(probe) and math.isfinite(dmax) and math.isfinite(emax)):
+                return _worst(r_list, nlist, delta, r_cell0, r_ncell)
             if dmax <= tol * (1.0 + emax):
                 converged = True
                 break
@@ -802,6 +844,39 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats):
         if moved <= tol * (1.0 + emax):
             return -1
     return _worst(r_list, nlist, delta, r_cell0, r_ncell)
+
+
+@jit
+def level_holding(v, target, eta_lo, vol):
+    """Level (m) at which volume v holds ``target`` m^3, from a level ``eta_lo`` that
+    holds less: the bracket grows geometrically from 10 um, then safeguarded Newton.
+    Used as a starting guess only, so it stops at 1e-6 relative."""
+    h = 1e-5
+    lo = eta_lo
+    hi = lo + h
+    for _ in range(40):
+        Vh = volume_split(v, hi, vol)[0]
+        if Vh >= target:
+            break
+        lo = hi
+        h *= 4.0
+        hi = lo + h
+    e = hi
+    for _ in range(8):
+        r = volume_split(v, e, vol)
+        if r[1] <= 0.0:
+            break
+        en = e - (r[0] - target) / r[1]
+        if not (lo < en < hi):
+            en = 0.5 * (lo + hi)
+        if r[0] > target:
+            hi = e
+        else:
+            lo = e
+        if abs(en - e) <= 1e-6 * (hi - lo + abs(e - eta_lo)):
+            return en
+        e = en
+    return e
 
 
 @jit

@@ -183,7 +183,7 @@ class FloodModel:
         st = self.settings
         self._prm = np.array([st.courant, st.wave_courant, st.dt_max, 1.0 if st.advection else 0.0,
                               st.newton_tol, st.dt_min])
-        self._acc = np.zeros(8)  # Kahan sums (inflow, outflow, clipped) + solver counters
+        self._acc = np.zeros(9)  # Kahan sums (inflow, outflow, clipped); Newton and CG iterations; cold restarts
         self._thr = np.array([sc.arrival_depth, sc.impassable_depth, sc.impassable_depth_velocity])
         self._hz = (np.zeros(nn), np.zeros(nn), np.full(nn, np.nan), np.full(nn, np.nan), np.zeros(nn),
                     np.full(nr, np.nan), np.zeros(nr), net.vfull, np.full(nn, np.nan), np.full(nn, np.nan), np.zeros(nn))
@@ -373,7 +373,9 @@ class FloodModel:
                        filled_time=filled.copy(), max_discharge=maxq.copy(), arrival_depth=sc.arrival_depth,
                        impassable_depth=sc.impassable_depth, impassable_depth_velocity=sc.impassable_depth_velocity,
                        mass_balance_error=err, mass_balance_relative_error=abs(err) / scale,
-                       extra={"steps": self.steps, "clipped_volume_m3": self.clipped_volume})
+                       extra={"steps": self.steps, "clipped_volume_m3": self.clipped_volume,
+                              "newton_iterations": int(self._acc[6]), "cg_iterations": int(self._acc[7]),
+                              "newton_cold_restarts": int(self._acc[8])})
 
     def scenario_dict(self) -> dict:
         sc = self.scenario

@@ -142,3 +142,6 @@ def test_roadway_fills_to_the_roof_pressurises_and_drains_back():
     assert abs(level[-1, a] - level[-1, e]) <= 1e-3
     assert 0.95 <= level[-1, a] <= 1.1
     assert abs(fm.mass_balance_error()) <= 1e-10 * fm.inflow_volume
+    # the draining full roadway is where the warm-started level solver can fail and must
+    # fall back to the cold start (kernels.step); this case exercises that path
+    assert res.summary.extra["newton_cold_restarts"] > 0
