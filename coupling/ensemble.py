@@ -269,9 +269,28 @@ def solver_compiled() -> bool:
     return len(kernels.advance.signatures) > 0
 
 
+class ScenarioFailed(RuntimeError):
+    """The solver failed in one scenario; the message names the scenario, where and when.
+    (floodnet's SolverError takes extra constructor arguments, so it does not survive the
+    pickling that carries a task's exception from a worker to the client; this one does.)"""
+
+
 def run_sample(mine: Mine, sample: Sample, setup: RunSetup) -> SampleResult:
     """Run one scenario: report times as FloodModel.run, each pump switched off for good at
-    its failure time (the model is advanced exactly to it first)."""
+    its failure time (the model is advanced exactly to it first). A solver failure is
+    raised as :class:`ScenarioFailed`."""
+    from floodnet.model import SolverError
+
+    try:
+        return _run_sample(mine, sample, setup)
+    except SolverError as e:
+        failure = f"scenario {sample.index}: the solver failed: {e}"
+    # raised outside the except block, so that the SolverError is not its context (which
+    # distributed's traceback pickling would carry along, and fail on)
+    raise ScenarioFailed(failure)
+
+
+def _run_sample(mine: Mine, sample: Sample, setup: RunSetup) -> SampleResult:
     warm = solver_compiled()
     wall0 = time.perf_counter()
     model = build_model(mine, sample, setup)
@@ -524,6 +543,6 @@ def local_client(n_workers: int | None = None):
 
 
 __all__ = ["Distribution", "parse_distribution", "nodes_within", "EnsembleSpec", "Sample", "sample_scenarios",
-           "RunSetup", "SampleResult", "build_model", "run_sample", "quantiles_with_never", "EnsembleResult",
+           "RunSetup", "SampleResult", "build_model", "ScenarioFailed", "run_sample", "quantiles_with_never", "EnsembleResult",
            "Accumulator", "run_serial", "warm_up_solver", "WarmUpPlugin", "worker_jit_report", "run_on_client",
            "connect", "local_client", "QUANTILES"]

@@ -28,7 +28,7 @@ import numpy as np
 from mines import MineError
 
 from . import ensemble as E
-from .cli_errors import BadInput, RunFailed
+from .cli_errors import BadInput, RunFailed, describe_failure
 from .forecast_cmd import (DEFAULT_DURATION, _duration, _load_mine, _node_check, _positive, _version,
                            default_report_interval, shaft_stations)
 from .units import format_clock, format_duration, parse_duration
@@ -398,12 +398,13 @@ def ensemble(mine, samples, seed, scheduler, workers, connect_timeout, duration,
         s = getattr(e, "sample", None)
         if s is None:
             raise
-        raise RunFailed(f"scenario {s.index} ({describe_sample(s, [p.id for p in the_mine.pumps], dur)}) failed: {e}. "
-                        f"Nothing was written. Run it alone with 'mineflood forecast {shlex.quote(mine)} --inrush "
-                        f"{s.inrush_node} --rate {s.rate:g}"
+        what = str(e) if isinstance(e, E.ScenarioFailed) else f"scenario {s.index} failed: {describe_failure(e)}"
+        raise RunFailed(f"{what} ({describe_sample(s, [p.id for p in the_mine.pumps], dur)}). Nothing was written. "
+                        f"Run it alone with 'mineflood forecast {shlex.quote(mine)} --inrush {s.inrush_node} "
+                        f"--rate {s.rate:g}"
                         + (f" --decay {s.tau:g}" if math.isfinite(s.tau) else "")
                         + (f" --stop {s.stop_time:g}" if math.isfinite(s.stop_time) else "")
-                        + f" --duration {dur:g}' (pump failures aside)") from e
+                        + f" --duration {dur:g} --dx {dx:g} --scheme {scheme}' (pump failures aside)") from e
     finally:
         if bar is not None:
             bar.close()

@@ -132,6 +132,21 @@ def test_flood_times_are_the_solvers_per_step_first_crossing(demo):
     assert r.flooded_volume[-1] == pytest.approx(ref.snapshots[-1].flooded_volume, rel=1e-12)
 
 
+def test_a_solver_failure_names_the_scenario_and_survives_pickling(demo, monkeypatch):
+    import pickle
+
+    from floodnet.model import FloodModel as Model, SolverError
+
+    def fail(self, t_end, max_steps=200_000):
+        raise SolverError("the level solver did not converge at t = 12 s in node 'SUMP'", 12.0, "node 'SUMP'")
+
+    monkeypatch.setattr(Model, "advance_to", fail)
+    with pytest.raises(E.ScenarioFailed) as info:
+        E.run_sample(demo, E.Sample(3, "SUMP", 1.0, NEVER, NEVER, (NEVER,)), SETUP)
+    back = pickle.loads(pickle.dumps(info.value))          # as it travels from a worker to the client
+    assert "scenario 3" in str(back) and "SUMP" in str(back) and "12 s" in str(back)
+
+
 # ----------------------------------------------------------------------- reduction
 def test_quantiles_with_never_count_never_as_later_than_any_time():
     a = np.array([[1.0, 1.0], [2.0, 2.0], [3.0, NEVER], [4.0, NEVER]])

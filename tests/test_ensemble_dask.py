@@ -149,6 +149,16 @@ def test_scheduler_and_two_workers_match_the_scenarios_run_one_by_one(cluster, d
     assert all(rep["compiled"] and rep["cache_misses"] == 0 for rep in client.run(E.worker_jit_report).values())
 
 
+def test_a_failing_task_stops_the_run_naming_its_scenario(cluster, demo):
+    client, _ = cluster
+    setup = E.RunSetup(duration=600.0, report_interval=300.0)
+    good = E.sample_scenarios(spec_for(demo), 3, seed=1, n_pumps=1)
+    bad = E.Sample(3, "NOT_A_NODE", 1.0, np.inf, np.inf, (np.inf,))   # the worker's model refuses it
+    with pytest.raises(mines.MineError, match="NOT_A_NODE") as info:
+        list(E.run_on_client(client, demo, [*good, bad], setup))
+    assert info.value.sample == bad
+
+
 def test_a_worker_killed_mid_run_loses_no_scenario(cluster, demo):
     client, workers = cluster
     # 6 h scenarios (~0.5 s each) so that both workers are in the middle of one when one is killed
