@@ -362,6 +362,26 @@ def _zeros(n, dtype):
     return a
 
 
+_scratch: dict = {}
+
+
+def _buffer(key, shape, dtype):
+    """A device array kept for reuse by the per-step functions: allocating (and
+    freeing, which numba-cuda batches and then synchronises on) every step would
+    stall the stream.  Kernels run in stream order, so a buffer can be reused by
+    the next call as soon as the previous call's kernels are queued."""
+    b = _scratch.get(key)
+    if b is None or b.shape != shape or b.dtype != np.dtype(dtype):
+        b = _scratch[key] = cuda.device_array(shape, dtype=dtype)
+    return b
+
+
+def _filled(key, n, dtype, value):
+    b = _buffer(key, (n,), dtype)
+    _launch(fill_k, n, b, value)
+    return b
+
+
 def _last(a) -> int:
     """a[-1] on the host (a device-to-host copy of one value)."""
     return int(a[a.shape[0] - 1:].copy_to_host()[0])
@@ -471,7 +491,7 @@ def active_sets(kind, off):
 
 
 def max_displacement(pos, ref, kind) -> float:
-    out = _zeros(1, np.float64)
+    out = _filled("max_displacement", 1, np.float64, 0)
     _launch(max_displacement2_k, pos.shape[0], pos, ref, kind, out)
     return math.sqrt(out.copy_to_host()[0])
 
@@ -483,7 +503,8 @@ def copy(a):
 
 
 def reciprocal(a):
-    out = cuda.device_array_like(a)
+    """1/a, in a buffer that the next call overwrites."""
+    out = _buffer("reciprocal", a.shape, a.dtype)
     _launch(reciprocal_k, a.shape[0], a, out)
     return out
 
@@ -522,7 +543,7 @@ def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta,
 
 
 def extrema(vel, acc, kind):
-    out = _zeros(2, np.float64)
+    out = _filled("extrema", 2, np.float64, 0)
     _launch(extrema_k, vel.shape[0], vel, acc, kind, out)
     vmax, amax = out.copy_to_host()
     return float(vmax), float(amax)
@@ -530,7 +551,7 @@ def extrema(vel, acc, kind):
 
 def first_bad(pos, vel, rho, acc, kind, vlim, rho0, check_rho):
     n = pos.shape[0]
-    out = cuda.to_device(np.array([n], dtype=np.int64))
+    out = _filled("first_bad", 1, np.int64, n)
     _launch(first_bad_k, n, pos, vel, rho, acc, kind, vlim, rho0, check_rho, out)
     i = int(out.copy_to_host()[0])
     return -1 if i == n else i
