@@ -19,6 +19,7 @@ from .cli_errors import reported_errors
 
 # name -> "module:attribute" of the click command. Keep sorted; one line per sub-command.
 SUBCOMMANDS: dict[str, str] = {
+    "detail": "coupling.detail_cmd:detail",
     "forecast": "coupling.forecast_cmd:forecast",
     "info": "coupling.info_cmd:info",
     "plot": "coupling.plot_cmd:plot",
