@@ -199,11 +199,12 @@ class SurfaceMesh:
         return int((counts == 1).sum())
 
 
-def _march(values, origin, h):
-    """Marching cubes of one sampled box; vertices in metres, faces outward."""
+def march(values, origin, h, level=ISO_LEVEL):
+    """Marching cubes of one box sampled at spacing ``h`` from ``origin``: vertices in
+    metres, faces wound so that the normals point from high values to low ones."""
     from skimage.measure import marching_cubes   # scikit-image only when a mesh is made
 
-    verts, faces, _, _ = marching_cubes(values, level=ISO_LEVEL, spacing=(h, h, h),
+    verts, faces, _, _ = marching_cubes(values, level=level, spacing=(h, h, h),
                                         gradient_direction="descent", allow_degenerate=False)
     # scikit-image's winding gives inward normals for a field that is high inside
     # (measured: a box's signed volume came out -V); reversed, the normals point to the air
@@ -244,7 +245,7 @@ def octree_mesh(field_fn: ColourField, surface_points, lo, hi, h, band=None, blo
         v = vals[k]
         if not (v.min() < ISO_LEVEL < v.max()):
             continue
-        vv, ff = _march(v, pts[k, 0], h)
+        vv, ff = march(v, pts[k, 0], h)
         verts.append(vv)
         faces.append(ff + nv)
         nv += len(vv)
@@ -270,7 +271,7 @@ def uniform_mesh(field_fn: ColourField, lo, hi, h) -> SurfaceMesh:
     e0 = field_fn.evaluations
     vals = field_fn(pts).reshape(tuple(n))
     if vals.min() < ISO_LEVEL < vals.max():
-        vertices, faces = _march(vals, lo, h)
+        vertices, faces = march(vals, lo, h)
     else:
         vertices, faces = np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
     stats = {"method": "uniform", "h_m": h, "grid": [int(x) for x in n],

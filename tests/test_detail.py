@@ -1,0 +1,139 @@
+"""``mineflood detail``: the piece built from the mine's geometry, bad input (exit 2), and a
+short run end to end (outputs present, readable and consistent)."""
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import mines
+from coupling.cli import main
+from mines.pieces import build_piece
+
+
+def test_piece_follows_the_mine_geometry():
+    mine = mines.load("demo")
+    p = build_piece(mine, "DV1300_3")
+    assert p.kind == "junction"
+    assert {s.roadway for s in p.stubs} == {"DV1300_3", "DH1300E3_1", "DH1300W3_1"}
+    # the water comes from the inrush at the end of heading DH1300E3_1
+    assert p.inflow_stub.roadway == "DH1300E3_1" and p.inflow_m3s == pytest.approx(2.0)
+    east = next(s for s in p.stubs if s.roadway == "DH1300E3_1")
+    node, far = mine.node("DV1300_3"), mine.node("DH1300E3_1")
+    plan = math.hypot(far.x - node.x, far.y - node.y)
+    assert east.direction == pytest.approx(((far.x - node.x) / plan, (far.y - node.y) / plan))
+    assert east.slope == pytest.approx((far.z - node.z) / plan)
+    # RECT_HEADING 3.6 x 3.0 m; the panel arch 4.0 x 3.4 m has 1.4 m walls under its 2 m radius roof
+    assert (east.width, east.wall_height, east.arched) == (3.6, 3.0, False)
+    north = next(s for s in p.stubs if s.roadway == "DV1300_3")
+    assert (north.width, north.wall_height, north.arched) == (4.0, pytest.approx(1.4), True)
+
+
+@pytest.mark.parametrize("mine,node,kind,inflow_at", [
+    ("scene_horizontal", "IN", "dead end", "dead end"),
+    ("scene_dip", "DIP", "dip", "stub"),
+    ("scene_slope", "S1", "slope", "stub"),
+    ("scene_fork", "FORK", "junction", "stub"),
+])
+def test_the_paper_scenes(mine, node, kind, inflow_at):
+    p = build_piece(mines.load(mine), node)
+    assert (p.kind, p.inflow_at) == (kind, inflow_at)
+
+
+def test_a_given_rate_replaces_the_inrush():
+    p = build_piece(mines.load("scene_fork"), "FORK", rate=0.4)
+    assert p.inflow_m3s == 0.4 and p.inflow_stub.roadway == "STEM"
+
+
+def _detail(args, tmp_path):
+    return CliRunner().invoke(main, ["detail", *args], catch_exceptions=False)
+
+
+def test_node_not_in_the_mine_is_exit_2(tmp_path):
+    r = _detail(["demo", "--at", "DV1300_9", "-o", str(tmp_path / "o")], tmp_path)
+    assert r.exit_code == 2
+    assert "DV1300_9" in r.output and "not in mine 'demo'" in r.output and "did you mean" in r.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_too_coarse_a_resolution_is_exit_2(tmp_path):
+    r = _detail(["demo", "--at", "DV1300_3", "--dx", "0.5", "-o", str(tmp_path / "o")], tmp_path)
+    assert r.exit_code == 2
+    # names the roadway and the spacing that would do: the 3.4 m high arch / 10
+    assert "too coarse for roadway DV1300_3 (arch 4 x 3.4 m)" in r.output and "use --dx 0.34 or less" in r.output
+
+
+def test_too_thin_an_inflow_is_exit_2(tmp_path):
+    r = _detail(["scene_fork", "--at", "FORK", "--rate", "0.01", "-o", str(tmp_path / "o")], tmp_path)
+    assert r.exit_code == 2 and "--dx" in r.output and "particles" in r.output
+
+
+def test_unwritable_output_is_exit_2(tmp_path):
+    r = _detail(["demo", "--at", "DV1300_3", "-o", str(tmp_path / "missing" / "o")], tmp_path)
+    assert r.exit_code == 2 and "does not exist" in r.output
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("keep me")
+    r = _detail(["demo", "--at", "DV1300_3", "-o", str(other)], tmp_path)
+    assert r.exit_code == 2 and "not an earlier 'mineflood detail' output" in r.output
+    assert (other / "notes.txt").read_text() == "keep me"
+
+
+def test_bad_duration_is_exit_2(tmp_path):
+    r = _detail(["demo", "--at", "DV1300_3", "--duration", "soon", "-o", str(tmp_path / "o")], tmp_path)
+    assert r.exit_code == 2 and "--duration" in r.output
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """0.6 s of the horizontal scene at its inrush (a dead end), 2 frames."""
+    out = tmp_path_factory.mktemp("detail") / "run"
+    r = CliRunner().invoke(main, ["detail", "scene_horizontal", "--at", "IN", "--duration", "0.6s", "--frames", "2",
+                                  "-o", str(out), "--json"], catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    return out, json.loads(r.output)
+
+
+def test_short_run_writes_every_output(short_run):
+    out, s = short_run
+    for name in ("run.json", "probes.csv", "particles/walls.vtu", "particles/water_002.vtu",
+                 "meshes/roadway.ply", "meshes/roadway.obj", "meshes/roadway.vtu",
+                 "meshes/water_002.ply", "meshes/water_002.obj", "meshes/water_002.vtu",
+                 "images/frame_000.png", "images/frame_002.png", "images/final.png", "images/detail.gif"):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "run.json").read_text())["written_by"] == "mineflood detail"
+    assert not any(p.name.startswith(".") for p in out.parent.iterdir())    # no temporary left
+
+
+def test_short_run_balance_and_probes(short_run):
+    out, s = short_run
+    b = s["balance"]
+    # mass is conserved exactly by the solver: what remains is rounding
+    assert abs(b["imbalance_m3"]) < 1e-9
+    # 1 m3/s through the emitter: its speed is trimmed to the whole particles of its face;
+    # in 0.6 s it emits whole layers, so within one layer (Q dx / speed) of Q t
+    q, v = s["emitter"]["discharge_m3_s"], s["emitter"]["speed_m_s"]
+    assert q == pytest.approx(1.0, rel=1e-9)
+    assert abs(b["emitted_m3"] - 0.6 * q) <= q * s["settings"]["dx_m"] / v + 1e-9
+    rows = list(csv.reader(open(out / "probes.csv")))
+    assert rows[0] == ["t_s", "depth_H1_m", "discharge_H1_m3_s"]
+    assert len(rows) == 1 + 3
+
+
+def test_meshes_share_one_frame_and_carry_depth(short_run):
+    import meshio
+
+    out, s = short_run
+    water = meshio.read(out / "meshes" / "water_002.vtu")
+    room = meshio.read(out / "meshes" / "roadway.ply")
+    assert "depth_m" in water.point_data
+    # the water lies inside the roadway's box (the same local coordinates), to within half
+    # a spacing: where the water meets a wall the mesh follows the wall particles' surface,
+    # and falling water presses its particles into the gap before the wall (0.4 dx measured)
+    lo, hi = room.points.min(axis=0), room.points.max(axis=0)
+    half = 0.5 * s["settings"]["dx_m"]
+    assert np.all(water.points >= lo - half) and np.all(water.points <= hi + half)
+    d = water.point_data["depth_m"]
+    assert d.min() > -0.1 and d.max() < 1.0     # 0.6 s of a 0.3 m deep inflow
