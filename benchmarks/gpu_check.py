@@ -17,7 +17,7 @@ steps, timed with ``time.perf_counter``, up to ``--cpu-max`` particles (default
 1.5 million; larger CPU runs would not fit the 5 minutes -- the table says so).
 
 Check: where both ran, the states after the same steps must agree to
-``TOL`` of each quantity's scale (dx, c0, rho0, rho0 c0^2).  Both compute in
+``TOL`` of each quantity's scale (``scales``).  Both compute in
 float64 with the same sort, lists and summation order; they differ by how
 the compilers fuse multiply-adds (the CPU also reassociates under fast-math),
 a few ulp per operation, which the steps carry and amplify mildly: 1e-9 leaves
@@ -40,6 +40,7 @@ import numba
 import numpy as np
 
 from sph import backends, schemes
+from sph import equations as eq
 from sph.cases import dam_break as db
 
 TOL = 1e-9
@@ -68,12 +69,22 @@ def state(sim):
     return {f: getattr(pa, f)[o] for f in ("ids", "pos", "vel", "rho", "p")}
 
 
+def scales(sim):
+    """What a difference of each quantity is judged against: dx, c0, rho0 and, for the
+    pressure, the change that a density change of rho0 makes (rho0 dp/drho: rho0 c0^2
+    for Tait, rho0^2 c0^2 for the paper's linear EOS p = rho0 c0^2 (rho - rho0), whose
+    stiffness turns a rounding of the density into a 1000x larger one of the pressure)."""
+    e = 1e-6
+    p0 = eq.eos(sim.scheme.eos, sim.rho0, sim.rho0, sim.c0)
+    dp = (eq.eos(sim.scheme.eos, sim.rho0 * (1.0 + e), sim.rho0, sim.c0) - p0) / e
+    return {"pos": sim.dx, "vel": sim.c0, "rho": sim.rho0, "p": dp}
+
+
 def compare(cpu, gpu, sim):
-    """Largest difference of each quantity over its scale."""
+    """Largest difference of each quantity over its scale (inf if the particles differ)."""
     if not np.array_equal(cpu["ids"], gpu["ids"]):
-        return {"ids": math.inf}
-    scale = {"pos": sim.dx, "vel": sim.c0, "rho": sim.rho0, "p": sim.rho0 * sim.c0 ** 2}
-    return {f: float(np.abs(cpu[f] - gpu[f]).max() / s) for f, s in scale.items()}
+        return {f: math.inf for f in ("pos", "vel", "rho", "p")}
+    return {f: float(np.abs(cpu[f] - gpu[f]).max() / s) for f, s in scales(sim).items()}
 
 
 def gpu_ms(work):
@@ -157,7 +168,7 @@ def table(rows, device, smoke):
             f"| {r['particles']:,} | {r['fluid']:,} | {1e3 * r['dx_m']:.2f} | {r['steps']} "
             f"| {r['gpu_ms_per_step']:.3f} | {r['gpu_particle_steps_per_s']:.3g} | {r['gpu_rebuilds']} "
             f"| {r['gpu_rebuild_ms']:.2f} | {cpu} | {ratio} | {diff} |")
-    lines += ["", f"check: states after the same steps agree to {TOL:g} of dx, c0, rho0, rho0 c0^2 where both ran"]
+    lines += ["", f"check: states after the same steps agree to {TOL:g} of dx, c0, rho0, rho0 dp/drho where both ran"]
     return "\n".join(lines) + "\n"
 
 

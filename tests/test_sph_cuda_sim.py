@@ -13,9 +13,9 @@ same neighbour lists, so every sum has the same terms in the same order.  What
 can differ is how each compiled body fuses multiply-adds and (CPU fast-math)
 reassociates: a few ulp (~1e-16 relative) per operation.  Over the few steps
 run here that stays far below 1e-12 of each quantity's scale (dx for
-positions, c0 for velocities, rho0 for densities, rho0 c0^2 for pressures);
-measured: at most ~1e-14 (see the report printed by ``python
-tests/test_sph_cuda_sim.py``).  Any real defect (a missed or extra neighbour,
+positions, c0 for velocities, rho0 for densities, rho0 dp/drho for pressures:
+``benchmarks/gpu_check.py``'s ``scales``); measured: at most ~1e-14 (the report
+printed by ``python tests/test_sph_cuda_sim.py``).  Any real defect (a missed or extra neighbour,
 a wrong sort, a kernel that skips particles) moves results by 1e-4 or more.
 """
 import json
@@ -65,12 +65,12 @@ def _cases():
             "open_boundaries_2d": inflow}
 
 
-def _state(sim):
-    import numpy as np
+def _gpu_check():
+    """benchmarks/gpu_check.py: its state comparison is the one judged here, too."""
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
+    import gpu_check
 
-    pa = sim.particles
-    o = np.argsort(pa.ids)
-    return {f: getattr(pa, f)[o] for f in ("ids", "pos", "vel", "rho", "p")}
+    return gpu_check
 
 
 def _compare(make, steps):
@@ -78,6 +78,7 @@ def _compare(make, steps):
 
     import numpy as np
 
+    gc = _gpu_check()
     out = {}
     res = {}
     for backend in ("cpu", "cuda"):
@@ -91,10 +92,9 @@ def _compare(make, steps):
             if k == 1:               # a second cell sort, of moved particles
                 sim.invalidate()
                 sim.evaluate()
-        res[backend] = (sim, _state(sim), first_order, sim.energies())
+        res[backend] = (sim, gc.state(sim), first_order, sim.energies())
         out[f"{backend}_s"] = time.perf_counter() - t0
     (a, sa, oa, ea), (b, sb, ob, eb) = res["cpu"], res["cuda"]
-    scale = {"pos": a.dx, "vel": a.c0, "rho": a.rho0, "p": a.rho0 * a.c0 ** 2}
     out.update(n=int(a.particles.n), n_cuda=int(b.particles.n), steps=a.steps, rebuilds=a.rebuilds,
                rebuilds_cuda=b.rebuilds, same_sort=bool(np.array_equal(oa, ob)),
                same_ids=bool(np.array_equal(sa["ids"], sb["ids"])), t=a.t, t_cuda=b.t,
@@ -105,9 +105,7 @@ def _compare(make, steps):
                # energies against the largest of them (the potential energy): the kinetic
                # and elastic energies of a nearly resting start are themselves near zero
                energy_rel=max(abs(ea[k] - eb[k]) for k in ea) / max(abs(v) for v in ea.values()))
-    for f, s in scale.items():
-        out[f"{f}_max_abs"] = float(np.abs(sa[f] - sb[f]).max()) if out["same_ids"] else float("inf")
-        out[f"{f}_rel_scale"] = out[f"{f}_max_abs"] / s
+    out.update({f"{f}_rel_scale": v for f, v in gc.compare(sa, sb, a).items()})
     return out
 
 
@@ -141,11 +139,8 @@ def _gpu_check_smoke(out):
     import contextlib
     import io
 
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
-    import gpu_check
-
     with contextlib.redirect_stdout(io.StringIO()):     # stdout carries the JSON report
-        rc = gpu_check.main(["--smoke", out])
+        rc = _gpu_check().main(["--smoke", out])
     return {"rc": rc, "files": sorted(os.listdir(out))}
 
 
@@ -181,7 +176,7 @@ def test_cuda_state_matches_cpu_to_rounding(report, case):
     assert r["steps"] == STEPS and r["n"] == r["n_cuda"]
     assert abs(r["t"] - r["t_cuda"]) <= TOL * r["t"]      # the same adaptive steps
     for f in ("pos", "vel", "rho", "p"):
-        assert r[f"{f}_rel_scale"] <= TOL, (f, r[f"{f}_max_abs"])
+        assert r[f"{f}_rel_scale"] <= TOL, (f, r[f"{f}_rel_scale"])
     assert r["energy_rel"] <= TOL
 
 
