@@ -73,6 +73,8 @@ def test_command_on_a_local_cluster_matches_the_scenarios_run_one_by_one(tmp_pat
     assert r.exit_code == 0, r.output
     d = json.loads(r.output)
     assert d["ensemble"]["samples"] == 6 and d["run"]["workers"] == WORKERS
+    # worker processes, listening on the loopback interface only
+    assert all(a.startswith("tcp://127.0.0.1:") for a in d["run"]["worker_addresses"])
     assert d["run"]["solver_warm_in_every_task"]          # the warm-up ran in each worker before its tasks
     setup = E.RunSetup(duration=1200.0, report_interval=300.0)
     samples = E.sample_scenarios(spec_for(demo), 6, seed=4, n_pumps=1)
