@@ -15,6 +15,10 @@ value actually injected.  The paper's inrush source (40,000 particles/s at
 
 Absorber: fluid particles with ``(x - point) . normal > 0`` are removed at the
 end of a step; the removed mass and momentum are summed per ``interval``.
+
+Both act on ``sim.state`` through the backend (``select_in_slab``, ``take``,
+``convert``, ``remove``, ``state.append``), so that on the CUDA backend the
+particles stay on the device: only the few that cross come to the host.
 """
 from __future__ import annotations
 
@@ -94,19 +98,17 @@ class Emitter:
         sim.particles.append(pts, vel, sim.rho0, self.mass, BUFFER)
 
     def apply(self, sim, dt) -> bool:
-        pa = sim.particles
-        buf = np.nonzero(pa.kind == BUFFER)[0]
-        s = (pa.pos[buf] - self.center) @ self.n
-        mine = np.abs((pa.pos[buf] - self.center) @ self.e1) <= 0.5 * self.width + 1e-9 * sim.dx
-        crossed = buf[(s >= 0.0) & mine & (s < self.depth)]
+        st, be = sim.state, sim.backend
+        # buffer particles of this face that crossed the plane: 0 <= s < depth, |t| <= width/2
+        crossed = be.select_in_slab(st.pos, st.kind, BUFFER, self.center, self.n, 0.0, self.depth,
+                                    self.e1, 0.5 * self.width + 1e-9 * sim.dx)
         if len(crossed) == 0:
             return False
-        pa.kind[crossed] = FLUID
-        pa.vel[crossed] = self.speed * self.n
-        self.mass_emitted += float(pa.m[crossed].sum())
+        be.convert(st, crossed, FLUID, self.speed * self.n)
+        self.mass_emitted += float(be.take(st.m, crossed).sum())
         self.n_emitted += len(crossed)
-        new = pa.pos[crossed] - self.depth * self.n
-        pa.append(new, np.tile(self.speed * self.n, (len(new), 1)), sim.rho0, self.mass, BUFFER)
+        new = be.take(st.pos, crossed) - self.depth * self.n
+        st.append(new, np.tile(self.speed * self.n, (len(new), 1)), sim.rho0, self.mass, BUFFER)
         return True
 
 
@@ -126,15 +128,16 @@ class Absorber:
         self.mass_total = 0.0
 
     def apply(self, sim, dt) -> bool:
-        pa = sim.particles
-        out = (pa.kind == FLUID) & (((pa.pos - self.point) @ self.n) > 0.0)
-        changed = bool(out.any())
+        st, be = sim.state, sim.backend
+        out = be.select_in_slab(st.pos, st.kind, FLUID, self.point, self.n, 0.0, math.inf, self.n, math.inf,
+                                strict=True)
+        changed = len(out) > 0
         if changed:
-            m = pa.m[out]
+            m = be.take(st.m, out)
             self._m += float(m.sum())
-            self._p += (m[:, None] * pa.vel[out]).sum(axis=0)
+            self._p += (m[:, None] * be.take(st.vel, out)).sum(axis=0)
             self.mass_total += float(m.sum())
-            pa.keep(~out)
+            be.remove(st, out)
         if sim.t >= self._t0 + self.interval - 1e-12:
             self.records.append((self._t0, sim.t, self._m, *self._p))
             self._t0 = sim.t

@@ -97,15 +97,21 @@ class Particles:
         for name in FIELDS:
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[mask]))
 
-    def append(self, pos, vel, rho, m, kind) -> np.ndarray:
-        """Add particles; returns their new ids."""
+    def new_rows(self, pos, vel, rho, m, kind) -> dict:
+        """The arrays of ``FIELDS`` for particles to add, with new ids (taken from
+        ``next_id``); ``append`` and the CUDA backend's state add them."""
         k = len(pos)
         new_ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         self.next_id += k
-        add = dict(pos=np.reshape(pos, (k, 3)), vel=np.reshape(vel, (k, 3)),
-                   rho=np.broadcast_to(rho, (k,)), m=np.broadcast_to(m, (k,)),
-                   kind=np.broadcast_to(np.int8(kind), (k,)), ids=new_ids,
-                   p=np.zeros(k), acc=np.zeros((k, 3)), drho=np.zeros(k))
+        return dict(pos=np.reshape(pos, (k, 3)), vel=np.reshape(vel, (k, 3)),
+                    rho=np.broadcast_to(rho, (k,)), m=np.broadcast_to(m, (k,)),
+                    kind=np.broadcast_to(np.int8(kind), (k,)), ids=new_ids,
+                    p=np.zeros(k), acc=np.zeros((k, 3)), drho=np.zeros(k))
+
+    def append(self, pos, vel, rho, m, kind) -> np.ndarray:
+        """Add particles; returns their new ids."""
+        add = self.new_rows(pos, vel, rho, m, kind)
+        new_ids = add["ids"]
         for name in FIELDS:
             a = getattr(self, name)
             setattr(self, name, np.ascontiguousarray(np.concatenate([a, add[name].astype(a.dtype)])))

@@ -287,9 +287,7 @@ class Simulation:
         for em in self.emitters:
             changed |= em.apply(self, dt)
         if changed:
-            # open boundaries act on the host particles (``sim.particles``); a
-            # device backend gets them back here
-            self.state = self.backend.upload(self._particles)
+            self._stale = self.backend.RESIDENT
             self.invalidate()
             self.evaluate()
         return dt

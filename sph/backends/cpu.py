@@ -454,5 +454,34 @@ def copy(a):
     return a.copy()
 
 
+# ---------------------------------------------------------------------------
+# open boundaries (``sph.open_boundaries``)
+def select_in_slab(pos, kind, which, point, normal, s_lo, s_hi, axis, half_width, strict=False):
+    """Indices (ascending) of the particles of kind ``which`` with ``s = (x - point) . normal``
+    in [s_lo, s_hi) -- (s_lo, s_hi) if ``strict`` -- and ``|(x - point) . axis| <= half_width``."""
+    sel = np.nonzero(kind == which)[0]
+    d = pos[sel] - point
+    s = d @ normal
+    ok = (s > s_lo) if strict else (s >= s_lo)
+    return sel[ok & (s < s_hi) & (np.abs(d @ axis) <= half_width)]
+
+
+def take(a, idx):
+    """``a[idx]`` as a host array."""
+    return a[idx]
+
+
+def convert(state, idx, kind, vel):
+    """Particles ``idx`` become ``kind`` and move at ``vel``."""
+    state.kind[idx] = kind
+    state.vel[idx] = vel
+
+
+def remove(state, idx):
+    keep = np.ones(state.n, dtype=bool)
+    keep[idx] = False
+    state.keep(keep)
+
+
 def reciprocal(a):
     return 1.0 / a

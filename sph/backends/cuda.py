@@ -21,9 +21,10 @@ Data stay on the device (``DeviceState``); ``download`` copies them back when
 ``Simulation.particles`` is read (output times).  Per step three small copies
 come back: max |v| and |a| (time step), the first bad particle (stability
 check) and the largest displacement (list rebuild); a list rebuild adds a few
-array lengths.  Open boundaries (emitters and
-absorbers) still act on the host copy: with them a step copies the state back
-and, when a particle was added or removed, up again.
+array lengths.  Open boundaries select the crossing particles on the device
+(one count per boundary and step comes back); only those particles' mass,
+velocity and position come to the host, and removal and insertion happen on
+the device.
 
 Determinism: the cell sort counts with atomics, scatters with atomics and then
 sorts each cell's particles by their old index -- which is exactly the CPU's
@@ -48,7 +49,7 @@ from numba.cuda.core import config as _cuda_config
 
 from sph import neighbours as nb
 from sph.backends import cpu
-from sph.particles import FIELDS
+from sph.particles import FIELDS, Particles
 
 NAME = "cuda"
 #: the particle state lives in device memory; ``Simulation.particles`` is a copy
@@ -199,6 +200,45 @@ def max_displacement2_k(pos, ref, kind, out):
     i = cuda.grid(1)
     if i < pos.shape[0]:
         cuda.atomic.max(out, 0, displacement2_at(i, pos, ref, kind))
+
+
+@cuda.jit
+def slab_flags_k(pos, kind, which, px, py, pz, nx, ny, nz, s_lo, s_hi, ax, ay, az, half_width, strict, flags):
+    """flags[i + 1] = 1 for the particles ``cpu.select_in_slab`` selects, flags[0] = 0."""
+    i = cuda.grid(1)
+    if i < pos.shape[0]:
+        f = 0
+        if kind[i] == which:
+            dx = pos[i, 0] - px
+            dy = pos[i, 1] - py
+            dz = pos[i, 2] - pz
+            s = dx * nx + dy * ny + dz * nz
+            if (s > s_lo if strict else s >= s_lo) and s < s_hi and abs(dx * ax + dy * ay + dz * az) <= half_width:
+                f = 1
+        flags[i + 1] = f
+        if i == 0:
+            flags[0] = 0
+
+
+@cuda.jit
+def convert_k(kind, vel, idx, new_kind, vx, vy, vz):
+    k = cuda.grid(1)
+    if k < idx.shape[0]:
+        i = idx[k]
+        kind[i] = new_kind
+        vel[i, 0] = vx
+        vel[i, 1] = vy
+        vel[i, 2] = vz
+
+
+@cuda.jit
+def unflag_k(flags, idx):
+    """flags[i + 1] = 0 for i in idx (flags[0] = 0 for the scan)."""
+    k = cuda.grid(1)
+    if k < idx.shape[0]:
+        flags[idx[k] + 1] = 0
+        if k == 0:
+            flags[0] = 0
 
 
 @cuda.jit
@@ -388,8 +428,11 @@ def _last(a) -> int:
 
 
 def _compact(rank):
-    out = cuda.device_array(max(_last(rank), 0), dtype=np.int64)
-    _launch(compact_k, rank.shape[0] - 1, rank, out)
+    """The members' indices, ascending; no launch when there are none (the usual
+    case for an open boundary's selection)."""
+    out = cuda.device_array(_last(rank), dtype=np.int64)
+    if out.shape[0]:
+        _launch(compact_k, rank.shape[0] - 1, rank, out)
     return out
 
 
@@ -401,18 +444,35 @@ class DeviceState:
     def __init__(self, particles):
         for name in FIELDS:
             setattr(self, name, cuda.to_device(np.ascontiguousarray(getattr(particles, name))))
+        self.next_id = particles.next_id
 
     @property
     def n(self) -> int:
         return self.rho.shape[0]
 
     def permute(self, order) -> None:
-        """Every array re-ordered by the device index array ``order`` (new -> old)."""
+        """Every array re-ordered by the device index array ``order`` (new -> old); with
+        fewer indices than particles, the others are dropped."""
         for name in FIELDS:
-            src = getattr(self, name)
-            dst = cuda.device_array_like(src)
-            _launch(gather3_k if src.ndim == 2 else gather_k, src.shape[0], src, order, dst)
-            setattr(self, name, dst)
+            setattr(self, name, _gather(getattr(self, name), order))
+
+    def append(self, pos, vel, rho, m, kind) -> None:
+        """``Particles.append`` on the device."""
+        add = Particles.new_rows(self, pos, vel, rho, m, kind)
+        n, k = self.n, len(pos)
+        for name in FIELDS:
+            old = getattr(self, name)
+            new = cuda.device_array((n + k,) + old.shape[1:], dtype=old.dtype)
+            if n:
+                new[:n].copy_to_device(old)
+            new[n:].copy_to_device(np.ascontiguousarray(add[name], dtype=old.dtype))
+            setattr(self, name, new)
+
+
+def _gather(src, order):
+    dst = cuda.device_array((order.shape[0],) + src.shape[1:], dtype=src.dtype)
+    _launch(gather3_k if src.ndim == 2 else gather_k, order.shape[0], src, order, dst)
+    return dst
 
 
 def upload(particles):
@@ -423,6 +483,7 @@ def download(state, particles) -> None:
     """Copy every particle array back into the host ``particles`` (in the device's order)."""
     for name in FIELDS:
         setattr(particles, name, getattr(state, name).copy_to_host())
+    particles.next_id = state.next_id
 
 
 class _DeviceGrid:
@@ -500,6 +561,35 @@ def copy(a):
     b = cuda.device_array_like(a)
     b.copy_to_device(a)
     return b
+
+
+# -- open boundaries -------------------------------------------------------------
+def select_in_slab(pos, kind, which, point, normal, s_lo, s_hi, axis, half_width, strict=False):
+    """``cpu.select_in_slab`` on the device: a device index array (ascending)."""
+    n = pos.shape[0]
+    if n == 0:
+        return cuda.device_array(0, dtype=np.int64)
+    flags = cuda.device_array(n + 1, dtype=np.int64)
+    _launch(slab_flags_k, n, pos, kind, which, point[0], point[1], point[2], normal[0], normal[1], normal[2],
+            s_lo, s_hi, axis[0], axis[1], axis[2], half_width, strict, flags)
+    return _compact(inclusive_scan(flags, flags))
+
+
+def take(a, idx):
+    """``a[idx]`` as a host array."""
+    return _gather(a, idx).copy_to_host()
+
+
+def convert(state, idx, kind, vel):
+    _launch(convert_k, idx.shape[0], state.kind, state.vel, idx, kind, vel[0], vel[1], vel[2])
+
+
+def remove(state, idx):
+    n = state.n
+    flags = cuda.device_array(n + 1, dtype=np.int64)
+    _launch(fill_k, n + 1, flags, 1)
+    _launch(unflag_k, idx.shape[0], flags, idx)
+    state.permute(_compact(inclusive_scan(flags, flags)))
 
 
 def reciprocal(a):
@@ -582,7 +672,8 @@ KERNELS = dict(
     reciprocal_k=reciprocal_k, cell_k=cell_k, scatter_k=scatter_k, sort_cells_k=sort_cells_k,
     gather_k=gather_k, gather3_k=gather3_k, count_pairs_k=count_pairs_k, fill_pairs_k=fill_pairs_k,
     active_flags_k=active_flags_k, compact_k=compact_k, scan_block_k=scan_block_k,
-    add_block_offsets_k=add_block_offsets_k, fill_k=fill_k)
+    add_block_offsets_k=add_block_offsets_k, fill_k=fill_k, slab_flags_k=slab_flags_k, convert_k=convert_k,
+    unflag_k=unflag_k)
 
 
 def signatures():
@@ -618,4 +709,7 @@ def signatures():
         "scan_block_k": [(I, I, I)],
         "add_block_offsets_k": [(I, I)],
         "fill_k": [(I, i8), (A, i8)],
+        "slab_flags_k": [(P, K, i8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, b1, I)],
+        "convert_k": [(K, P, I, i8, f8, f8, f8)],
+        "unflag_k": [(I, I)],
     }
