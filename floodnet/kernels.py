@@ -624,12 +624,18 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
         f0 = r_face0[rd]
         for f in range(f0, f0 + r_ncell[rd] + 1):
             q = dt * Q[f]
+            outv[fL[f]] -= q
+            outv[fR[f]] += q
+    _limit_outflows(dt, r_list, nlist, net, is_unknown, Q, uf, Af, outv)
+    for kk in range(nrl):
+        rd = r_list[kk]
+        f0 = r_face0[rd]
+        for f in range(f0, f0 + r_ncell[rd] + 1):
+            q = dt * Q[f]
             if q == 0.0:
                 continue
             L = fL[f]
             R = fR[f]
-            outv[L] -= q
-            outv[R] += q
             # flow into or out of a boundary of known level
             if not is_unknown[R] and R < n_nodes:
                 if q > 0.0:
@@ -671,6 +677,76 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             if not math.isfinite(eta[i]):
                 return ERR_NAN, dt, i
     return OK, dt, lim
+
+
+@nb.njit(cache=True, inline='always')
+def _scale_outflow(i, f, s, dt, fL, fR, Q, uf, Af, outv):
+    """Cut face f's discharge by the fraction s if it leaves volume i; returns the
+    volume (m^3) no longer passed on, which stays in i and is missing from the other side."""
+    q = Q[f]
+    leaving = (fL[f] == i and q > 0.0) or (fR[f] == i and q < 0.0)
+    if not leaving:
+        return 0.0
+    cut = s * q
+    Q[f] = q - cut
+    if Af[f] > 0.0:
+        uf[f] = Q[f] / Af[f]
+    other = fR[f] if fL[f] == i else fL[f]
+    outv[other] -= dt * abs(cut)
+    return dt * abs(cut)
+
+
+@nb.njit(cache=True, inline='always')
+def _outflow_volume(i, f, dt, fL, fR, Q):
+    q = Q[f]
+    if (fL[f] == i and q > 0.0) or (fR[f] == i and q < 0.0):
+        return dt * abs(q)
+    return 0.0
+
+
+@jit
+def _limit_outflows(dt, r_list, nlist, net, is_unknown, Q, uf, Af, outv):
+    """Positivity without creating water: where the new volume ``outv`` of a volume
+    would be negative (its outflows exceed what it held by the level solver's residual,
+    ~1e-9 of a volume, or by more where the solver stopped early) its outgoing
+    discharges are cut in proportion until it ends empty, and the volumes downstream
+    receive that much less. Repeated a few passes in case that empties a neighbour; a
+    residue left after that is clipped and booked by _commit."""
+    (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
+    (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
+    ptr, adj = net[3]
+    for _ in range(6):
+        found = False
+        for kk in range(len(r_list)):
+            rd = r_list[kk]
+            c0 = r_cell0[rd]
+            f0 = r_face0[rd]
+            for i in range(c0, c0 + r_ncell[rd]):
+                if outv[i] >= 0.0:
+                    continue
+                fa = f0 + (i - c0)
+                out = _outflow_volume(i, fa, dt, fL, fR, Q) + _outflow_volume(i, fa + 1, dt, fL, fR, Q)
+                if out <= 0.0:
+                    continue
+                found = True
+                s = min(1.0, -outv[i] / out)
+                outv[i] += _scale_outflow(i, fa, s, dt, fL, fR, Q, uf, Af, outv)
+                outv[i] += _scale_outflow(i, fa + 1, s, dt, fL, fR, Q, uf, Af, outv)
+        for k in range(len(nlist)):
+            v = nlist[k]
+            if outv[v] >= 0.0 or not is_unknown[v]:
+                continue
+            out = 0.0
+            for a in range(ptr[v], ptr[v + 1]):
+                out += _outflow_volume(v, adj[a], dt, fL, fR, Q)
+            if out <= 0.0:
+                continue
+            found = True
+            s = min(1.0, -outv[v] / out)
+            for a in range(ptr[v], ptr[v + 1]):
+                outv[v] += _scale_outflow(v, adj[a], s, dt, fL, fR, Q, uf, Af, outv)
+        if not found:
+            return
 
 
 @jit
@@ -742,13 +818,7 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm):
         V2k[v] = 0.0
         P2k[v] = 0.0
     if warm:
-        for kk in range(nrl):
-            rd = r_list[kk]
-            c0 = r_cell0[rd]
-            for i in range(c0, c0 + r_ncell[rd]):
-                _set_v2(i, etak, net, V2k, P2k)
-        for k in range(nnl):
-            _set_v2(nlist[k], etak, net, V2k, P2k)
+        _linearise_v2(r_list, nlist, r_cell0, r_ncell, etak, net, V2k, P2k)
     # a volume that at least doubles in the step (a wetting front) starts from the level
     # that would hold its new water on its own: from its old, nearly dry level Newton
     # would overshoot (the plan area is ~0 at a dry floor) and then only halve its
@@ -766,16 +836,9 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm):
             etak[v] = level_holding(v, b[v], etak[v], vol)
     for outer in range(40):
         if outer > 0:
-            # linearise V2 at the outer iterate
-            for kk in range(nrl):
-                rd = r_list[kk]
-                c0 = r_cell0[rd]
-                for i in range(c0, c0 + r_ncell[rd]):
-                    _set_v2(i, etak, net, V2k, P2k)
-            for k in range(nnl):
-                _set_v2(nlist[k], etak, net, V2k, P2k)
-        eta_outer_max = 0.0
+            _linearise_v2(r_list, nlist, r_cell0, r_ncell, etak, net, V2k, P2k)
         converged = False
+        dprev = math.inf
         for inner in range(60):
             # residual F and Jacobian diagonal at the inner iterate (held in etak)
             for kk in range(nrl):
@@ -827,9 +890,16 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm):
                 emax = max(emax, abs(etak[v]))
             if not (math.isfinite(probe) and math.isfinite(dmax) and math.isfinite(emax)):
                 return _worst(r_list, nlist, delta, r_cell0, r_ncell)
-            if dmax <= tol * (1.0 + emax):
+            # converged when what is left to move is below the tolerance: this increment,
+            # or the remaining increments of a contracting sequence, d r / (1 - r) with
+            # r = d / d_prev (an overestimate once Newton converges quadratically), which
+            # saves the iteration that would only confirm convergence
+            thr = tol * (1.0 + emax)
+            r = dmax / dprev if inner > 0 else 1.0
+            if dmax <= thr or (r < 0.5 and dmax * r / (1.0 - r) <= thr):
                 converged = True
                 break
+            dprev = dmax
         if not converged:
             return _worst(r_list, nlist, delta, r_cell0, r_ncell)
         # outer convergence: the linearisation point no longer moves
@@ -898,6 +968,18 @@ def _worst(r_list, nlist, delta, r_cell0, r_ncell):
 
 
 @jit
+def _linearise_v2(r_list, nlist, r_cell0, r_ncell, etak, net, V2k, P2k):
+    """Linearise V2 of every active volume at the levels etak."""
+    for kk in range(len(r_list)):
+        rd = r_list[kk]
+        c0 = r_cell0[rd]
+        for i in range(c0, c0 + r_ncell[rd]):
+            _set_v2(i, etak, net, V2k, P2k)
+    for k in range(len(nlist)):
+        _set_v2(nlist[k], etak, net, V2k, P2k)
+
+
+@nb.njit(cache=True, inline='always')
 def _set_v2(i, etak, net, V2k, P2k):
     """Linearise V2 = V1 - V at etak; stored as intercept V2k and slope P2k."""
     e = etak[i]
