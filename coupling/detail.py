@@ -185,13 +185,19 @@ def layout(piece: Piece, dx: float, scheme) -> Layout:
         start_fluid = fluid[(s_of > -3 * dx) & (s_of < -0.5 * dx + 1e-9)]
     elif piece.inflow_at == "dead end":
         sh = shapes[0]
-        emitter = Emitter(sh.start + nl * dx * sh.t + lift * sh.n, sh.t, speed, width=face_w, height=face_h)
+        face = sh.start + nl * dx * sh.t
+        emitter = Emitter(face + lift * sh.n, sh.t, speed, width=face_w, height=face_h)
+        # water that backs up over the face into the buffer, against the end wall, is
+        # taken out there, counted (left in, the buffer refills into it and blows up:
+        # measured on the horizontal scene after 13 s)
+        absorbers.append(Absorber(face - 0.5 * dx * sh.t, -sh.t, interval=0.1, name=f"{piece.stubs[0].roadway} (back)"))
         fluid, _ = geo.roadway_aligned(sh, dx, nl, fill_height=face_h)
         s_of = (fluid - sh.start) @ sh.t
         start_fluid = fluid[(s_of > (nl + 0.4) * dx) & (s_of < (nl + 2.6) * dx)]
     else:  # roof
         z_face = 0.8 * min(s.floor_offset + s.wall_height for s in piece.stubs)
         emitter = Emitter((0.0, 0.0, z_face), (0.0, 0.0, -1.0), speed, width=face_h, height=face_h)
+        absorbers.append(Absorber((0.0, 0.0, z_face + 0.5 * dx), (0.0, 0.0, 1.0), interval=0.1, name="roof (back)"))
         start_fluid = geo.fluid_block((-0.5 * face_h, -0.5 * face_h, z_face - 2 * dx),
                                       (0.5 * face_h, 0.5 * face_h, z_face), dx, 3)
     z_floor_top = max(max(sh.start[2], sh.end[2]) for sh in shapes)

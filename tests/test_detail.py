@@ -137,3 +137,24 @@ def test_meshes_share_one_frame_and_carry_depth(short_run):
     assert np.all(water.points >= lo - half) and np.all(water.points <= hi + half)
     d = water.point_data["depth_m"]
     assert d.min() > -0.1 and d.max() < 1.0     # 0.6 s of a 0.3 m deep inflow
+
+
+def test_cuda_backend_without_a_gpu_is_exit_2(tmp_path):
+    from numba import cuda
+    if cuda.is_available():
+        pytest.skip("a GPU is present: the cuda backend runs")
+    r = _detail(["scene_fork", "--at", "FORK", "--backend", "cuda", "--duration", "0.1s", "-o", str(tmp_path / "o")],
+                tmp_path)
+    assert r.exit_code == 2 and "--backend cuda" in r.output and "--backend cpu" in r.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_paper_scheme_runs_the_piece(tmp_path):
+    out = tmp_path / "paper"
+    r = _detail(["scene_fork", "--at", "FORK", "--scheme", "paper", "--duration", "0.2s", "--frames", "1",
+                 "-o", str(out), "--json"], tmp_path)
+    assert r.exit_code == 0, r.output
+    s = json.loads(r.output)
+    assert s["settings"]["scheme"] == "paper" and s["steps"] > 0
+    assert json.loads((out / "run.json").read_text())["settings"]["scheme"] == "paper"
+    assert abs(s["balance"]["imbalance_m3"]) < 1e-9
