@@ -376,17 +376,19 @@ def ensemble(mine, samples, seed, scheduler, workers, connect_timeout, duration,
     bar = None
     if not quiet and sys.stderr.isatty():
         from tqdm import tqdm
-        bar = tqdm(total=len(drawn), file=sys.stderr, leave=False, unit="scenario", desc="ensemble")
+        import shutil
+        # a terminal that reports no size (0 x 0, e.g. a fresh pty) would otherwise get no bar at all
+        size = shutil.get_terminal_size((100, 24))
+        bar = tqdm(total=len(drawn), file=sys.stderr, leave=False, unit="scenario", desc="ensemble",
+                   ncols=min(max(size.columns, 60), 160), nrows=max(size.lines, 4))
     wall0 = time.perf_counter()
     try:
         with _client(scheduler, workers, timeout) as (client, where):
-            if bar is not None:
-                bar.set_description_str(f"ensemble ({where})")
             for r in E.run_on_client(client, the_mine, drawn, setup):
                 acc.add(r)
                 if bar is not None:
                     p = acc.probability_so_far()[-1]
-                    bar.set_postfix_str(f"nodes flooded in >= half so far: {int((p >= 0.5).sum())}", refresh=False)
+                    bar.set_postfix_str(f"{int((p >= 0.5).sum())} nodes flooded in >= half so far", refresh=False)
                     bar.update(1)
     except KeyboardInterrupt:
         if bar is not None:

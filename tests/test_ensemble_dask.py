@@ -189,3 +189,40 @@ def test_a_worker_killed_mid_run_loses_no_scenario(cluster, demo):
     redone = [i for i in in_flight if ran_on[i] != victim]
     assert redone, f"every scenario in flight on {victim} finished there before the kill"
     assert len(client.scheduler_info()["workers"]) == WORKERS - 1
+
+
+# ----------------------------------------------------------------------- the progress bar
+def _command(stderr_tty: bool) -> str:
+    """stderr of a 3-scenario run of the command, on a pseudo-terminal or a pipe."""
+    import pty
+
+    cmd = [sys.executable, "-m", "coupling.cli", "ensemble", "demo", "--samples", "3", "--duration", "10min",
+           "--workers", "1"]
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    if not stderr_tty:
+        p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+        assert p.returncode == 0, p.stderr
+        return p.stderr
+    master, slave = pty.openpty()
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=slave, env=env)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:                  # the child closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    assert p.wait(120) == 0
+    return b"".join(chunks).decode(errors="replace")
+
+
+def test_progress_bar_counts_scenarios_on_a_terminal_only():
+    on_tty = _command(stderr_tty=True)
+    # the bar starts at 0 of 3 scenarios; later updates are drawn at most every 0.1 s (tqdm's
+    # mininterval), so which of them show in a 1-second run is not fixed
+    assert "ensemble:" in on_tty and "0/3 [" in on_tty and "scenario/s" in on_tty
+    assert "scenario/s" not in _command(stderr_tty=False)
