@@ -536,8 +536,11 @@ def local_client(n_workers: int | None = None):
     from distributed import Client, LocalCluster
 
     n = int(n_workers or os.cpu_count() or 1)
+    # No dashboard; the scheduler's small HTTP server (health, metrics) still starts, so it is
+    # put on a free loopback port rather than 8787, which another cluster may hold (a warning).
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+                      dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                      silence_logs=logging.ERROR) as cluster:
         with Client(cluster, set_as_default=False) as client:
             yield client
 
