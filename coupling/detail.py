@@ -16,7 +16,8 @@ counts what leaves (behind the emitter, water that flows back over it).
 Probes.  Near each stub end (at 80 % of its length), a slab across the roadway one
 kernel support thick: the mean depth is the water volume in the slab over its plan
 area, the discharge the slab's volume flux along the stub (positive away from the
-node) -- the same particles for both.
+node) -- the same particles for both; sampled every 0.02 s and averaged over each
+output interval.
 """
 from __future__ import annotations
 
@@ -269,13 +270,54 @@ class Frame:
     surface: np.ndarray          # free-surface mask over the fluid (sph.surface)
 
 
+#: probes are sampled this often (s) and averaged over each output interval: a slab at
+#: dx = 0.2 m holds tens of particles and an emitter releases its water a layer at a time,
+#: so one snapshot scatters by tens of per cent on a thin stream (measured: 0.21-0.63 m3/s
+#: for a steady 0.5 m3/s in the dip scene)
+PROBE_SAMPLE_S = 0.02
+
+
+@dataclass
+class ProbeMeans:
+    """Observer: the probes' depth and discharge every PROBE_SAMPLE_S, time-weighted
+    means collected until ``take`` is called."""
+    probes: list
+    interval: float = PROBE_SAMPLE_S
+    _sum: np.ndarray = None
+    _weight: float = 0.0
+    _last: float = None
+
+    def __call__(self, sim):
+        from sph.particles import FLUID
+
+        pa = sim.particles
+        fl = pa.kind == FLUID
+        pos, vel, vol = pa.pos[fl], pa.vel[fl], (pa.m / pa.rho)[fl]
+        vals = np.array([v for p in self.probes for v in p.measure(pos, vel, vol)])
+        w = 0.0 if self._last is None else sim.t - self._last
+        self._last = sim.t
+        self._sum = vals * w if self._sum is None else self._sum + vals * w
+        self._weight += w
+
+    def take(self):
+        """The means since the last take (zeros before any time has passed)."""
+        out = self._sum / self._weight if self._weight > 0 else np.zeros(2 * len(self.probes))
+        self._sum, self._weight = None, 0.0
+        return out.tolist()
+
+
 @dataclass
 class Recorder:
-    """Observer: a Frame and a probe row every ``interval`` seconds."""
+    """Observer: a Frame every ``interval`` seconds, with the probes' means over the
+    interval that ends there (``means`` must be called before it, every sample)."""
     interval: float
-    probes: list
+    means: ProbeMeans
     frames: list = field(default_factory=list)
     rows: list = field(default_factory=list)
+
+    @property
+    def probes(self):
+        return self.means.probes
 
     def __call__(self, sim):
         from sph.particles import FLUID
@@ -286,10 +328,7 @@ class Recorder:
         mask, _ = simulation_surface(sim)
         pos, vel, vol = pa.pos[fl].copy(), pa.vel[fl].copy(), (pa.m / pa.rho)[fl]
         self.frames.append(Frame(sim.t, pos, vel, vol, mask[fl]))
-        row = [sim.t]
-        for p in self.probes:
-            row.extend(p.measure(pos, vel, vol))
-        self.rows.append(row)
+        self.rows.append([sim.t] + self.means.take())
 
     def header(self):
         h = ["t_s"]
@@ -328,9 +367,11 @@ def run(piece: Piece, dx: float, duration: float, scheme_name: str = "stable", b
         sim = build_simulation(lay, scheme, backend)
     except ValueError as e:      # a backend that is not available here, a bad parameter
         raise MineError(f"--backend {backend}: {e}" if "backend" in str(e) else str(e)) from None
-    rec = Recorder(duration / frames, probe_sections(lay, scheme.rc_over_dx * dx))
+    means = ProbeMeans(probe_sections(lay, scheme.rc_over_dx * dx))
+    rec = Recorder(duration / frames, means)
     initial = sim.energies()["mass_kg"] / RHO0
-    sim.run(duration, observers=[rec] + ([progress] if progress is not None else []))
+    # the means sample before the recorder reads them (observers run in this order)
+    sim.run(duration, observers=[means, rec] + ([progress] if progress is not None else []))
     return DetailRun(lay, sim, rec, initial)
 
 

@@ -158,3 +158,19 @@ def test_the_paper_scheme_runs_the_piece(tmp_path):
     assert s["settings"]["scheme"] == "paper" and s["steps"] > 0
     assert json.loads((out / "run.json").read_text())["settings"]["scheme"] == "paper"
     assert abs(s["balance"]["imbalance_m3"]) < 1e-9
+
+
+def test_probe_slab_measures_depth_and_discharge():
+    """A 0.4 m deep stream 2 m wide at 1.5 m/s along a roadway: depth 0.4 m, Q = 1.2 m3/s."""
+    from coupling.detail import ProbeSection
+    from sph import geometry as geo
+
+    dx = 0.1
+    road = geo.Roadway((0, 0, 0), (10, 0, 0), 2.0, 2.0)
+    pts = geo.fluid_block((0, -1, 0), (10, 1, 0.4), dx, 3)
+    vel = np.tile([1.5, 0.0, 0.0], (len(pts), 1))
+    probe = ProbeSection("R", road, s=5.0, width=2.0, thickness=0.4)   # 4 whole particle rows
+    depth, q = probe.measure(pts, vel, np.full(len(pts), dx ** 3))
+    assert depth == pytest.approx(0.4, rel=1e-9) and q == pytest.approx(1.2, rel=1e-9)
+    # the other way along the roadway is negative
+    assert probe.measure(pts, -vel, np.full(len(pts), dx ** 3))[1] == pytest.approx(-1.2, rel=1e-9)
