@@ -77,7 +77,7 @@ class Progress:
         if enabled:
             from tqdm import tqdm
             self.bar = tqdm(total=round(duration, 2), file=sys.stderr, leave=False, unit="s sim",
-                            bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated [{elapsed}<{remaining}]")
+                            bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated [{elapsed}<{remaining}{postfix}]")
 
     def __call__(self, sim):
         if self.bar is not None:
