@@ -16,7 +16,6 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 
 import netCDF4
 import numpy as np
@@ -108,9 +107,7 @@ def _stop(proc: subprocess.Popen) -> None:
 @pytest.fixture(scope="module")
 def cluster(request):
     """`dask scheduler` and two `dask worker` processes (no nanny: a killed worker stays dead)
-    on 127.0.0.1 at free ports; yields (client, {worker name: process}); all stopped after."""
-    from distributed import Client
-
+    on 127.0.0.1 at free ports: (client, {worker name: process}); all stopped after the module."""
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
