@@ -460,9 +460,12 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             qp = _interp_curve(p_head, p_flow, p_c0[k], p_c1[k], lift)
         p_q[k] = qp
 
-    # --- volume Courant condition: no volume passes on more than `courant` of its water
-    # per step, judged by its outflow (or, when filling, by what flows in), which
-    # also covers junction chambers smaller than the cells beside them
+    # --- volume Courant condition: no roadway cell passes on more than `courant` of its
+    # water per step, judged by its outflow (or, when filling, by what flows in). Junction
+    # nodes are not held to it: their levels are implicit and their faces' depths come
+    # from the cells beside them, and on the 10,000-roadway mine that limit alone set
+    # 98 % of the steps (4x as many as without it) while the demo's errors against the
+    # refined reference were no smaller with it (benchmarks/floodnet_bench.py)
     for v in range(nv):
         outv[v] = 0.0
     for kk in range(nrl):
@@ -489,11 +492,6 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             rate = node_src[v] / dt
             if courant * vfull[v] / rate < dt_v:
                 dt_v = courant * vfull[v] / rate
-                lim = v
-        if vkind[v] < FIXED and eta[v] - vz0[v] > 1e-3:
-            through = outv[v] + node_src[v] / dt
-            if through > 0.0 and 2.0 * courant * V[v] / through < dt_v:
-                dt_v = 2.0 * courant * V[v] / through
                 lim = v
     if dt_v < dt:
         # shrink the step and redo the sources for it
@@ -1199,14 +1197,15 @@ def shaft_crest(shape, w, h, top):
 
 
 @jit
-def free_outfall_level(v, net, Q):
-    """Level (m) at a free outfall: its floor plus the control depth of what flows out,
-    the critical depth in a roadway, the weir head over the collar of a shaft (both from
-    the last step's outflow, so the outfall face can be implicit)."""
+def free_outfall_depth(v, net, Q):
+    """Depth (m) of the water leaving a free outfall: the control depth of what flows
+    out, the critical depth at a roadway's brink, the weir head over a shaft collar
+    (from the last step's outflow). Measured at the brink: the outfall's last face lies
+    half a cell up the roadway, and counting its height over the node's floor would
+    make a trickle read as a pool."""
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
     node_ptr, node_adj = net[3]
-    z = net[5][v]
-    level = z
+    depth = 0.0
     for k in range(node_ptr[v], node_ptr[v + 1]):
         f = node_adj[k]
         q = Q[f] if fR[f] == v else -Q[f]
@@ -1217,8 +1216,8 @@ def free_outfall_level(v, net, Q):
             y = (q / (WEIR_C * crest * math.sqrt(G))) ** (2.0 / 3.0)
         else:
             y = critical_depth(fshape[f], fw[f], fh[f], ftop[f], q)
-        level = max(level, max(z, fz[f]) + y)
-    return level
+        depth = max(depth, y)
+    return depth
 
 
 @jit
@@ -1231,7 +1230,7 @@ def node_water_depth(v, net, eta, Af, mode, Q):
     z = net[5][v]
     vkind = net[0][0]
     if vkind[v] == FREE:
-        return free_outfall_level(v, net, Q) - z
+        return free_outfall_depth(v, net, Q)
     if eta[v] >= z:
         # water stands over the floor: a face drowned in that pool says nothing new
         return eta[v] - z
