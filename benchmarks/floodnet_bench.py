@@ -24,9 +24,9 @@ docs/floodnet_speed_error.png):
    one thread (SWMM: THREADS 1; floodnet's kernels are serial).
 3. Error against wall time on the demo mine for --error-duration (default 2 h: the
    reference costs ~100x a default run): both schemes ("saint-venant" = advection on,
-   "local-inertial" = off) at dx = 40, 20, 10 m, and SWMM (conduits split at 20 m, and
-   unsplit), each against a refined floodnet reference (Saint-Venant, dx = 10 / 4 = 2.5 m,
-   wave_courant 0.5). Errors over every node the reference reaches (depth >= 5 cm):
+   "local-inertial" = off) at dx = 40, 20, 10, 5 m (--error-dx), and SWMM (conduits split
+   at 20 m, and unsplit), each against a refined floodnet reference (Saint-Venant,
+   dx = 1.25 m (--ref-dx), a quarter of the finest run's, wave_courant 0.5). Errors over every node the reference reaches (depth >= 5 cm):
    arrival time |t - t_ref| (a node a run never reaches counts duration - t_ref) and peak
    depth |d - d_ref| (floodnet: its per-step maxima; SWMM: its 10 s reports), mean and
    max. One run each (wall times of single runs; the timings of part 1 are medians).
@@ -228,7 +228,7 @@ def section_text(facts, load0, load1, total_s, warm_s, speed_rows, err_rows, ref
         L.append(r["md"])
     L.append("")
     L.append(f"**Speed against error** on the demo mine, the first {args.error_duration / 60:.0f} minutes of its inrush (2 m³/s "
-             f"decaying over 8 h), single runs, against a floodnet reference at dx = 2.5 m with wave_courant "
+             f"decaying over 8 h), single runs, against a floodnet reference at dx = {args.ref_dx:g} m with wave_courant "
              f"0.5 ({ref_info}). Errors over the {err_rows[0]['err']['nodes'] if err_rows else 0} nodes the "
              f"reference reaches (5 cm): arrival |t − t_ref| (never reached: duration − t_ref) and peak depth "
              f"|d − d_ref|, mean / max. Plot: `docs/floodnet_speed_error.png`.")
@@ -263,7 +263,7 @@ def write_section(path: Path, text: str):
     path.write_text(new)
 
 
-def plot(err_rows, path: Path, duration):
+def plot(err_rows, path: Path, duration, ref_dx):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -286,7 +286,7 @@ def plot(err_rows, path: Path, duration):
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"demo mine, first {duration / 60:.0f} min: error against a dx = 2.5 m reference vs wall time "
+    fig.suptitle(f"demo mine, first {duration / 60:.0f} min: error against a dx = {ref_dx:g} m reference vs wall time "
                  f"(labels: dx or SWMM conduit length, m)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -303,6 +303,9 @@ def main(argv=None):
     ap.add_argument("--swmm-window", type=float, default=1800.0, help="s simulated by SWMM on synthetic mines")
     ap.add_argument("--error-duration", type=float, default=7200.0, help="s of the speed/error study")
     ap.add_argument("--duration", type=float, default=DAY, help="s of flooding timed (24 h)")
+    ap.add_argument("--ref-dx", type=float, default=1.25, help="m; cell spacing of the error study's reference")
+    ap.add_argument("--error-dx", type=float, nargs="+", default=[40.0, 20.0, 10.0, 5.0],
+                    help="m; cell spacings of the error study")
     ap.add_argument("--no-docs", action="store_true", help="print only; leave docs/ alone")
     args = ap.parse_args(argv)
 
@@ -369,13 +372,14 @@ def main(argv=None):
     demo = mines.load("demo")
     T = args.error_duration
     t0 = time.perf_counter()
-    ref_run = floodnet_run(demo, T, Settings(dx=2.5, wave_courant=0.5), report=T, keep=True)
-    log(f"reference dx 2.5 m: {ref_run.run_s:.1f} s, {ref_run.steps} steps{', ' + ref_run.error if ref_run.error else ''}")
+    ref_run = floodnet_run(demo, T, Settings(dx=args.ref_dx, wave_courant=0.5), report=T, keep=True)
+    log(f"reference dx {args.ref_dx:g} m: {ref_run.run_s:.1f} s, {ref_run.steps} steps"
+        f"{', ' + ref_run.error if ref_run.error else ''}")
     ref_info = f"{ref_run.run_s:.0f} s, {ref_run.steps:,} steps"
     ref = fn_arrival_peak(ref_run.results)
     err_rows = []
     for adv in (True, False):
-        for dx in (40.0, 20.0, 10.0):
+        for dx in args.error_dx:
             s = Settings(dx=dx, advection=adv)
             r = floodnet_run(demo, T, s, report=T, keep=True)
             row = {"model": "floodnet", "scheme": s.scheme, "dx": f"{dx:g}", "wall": r.build_s + r.run_s,
@@ -413,7 +417,7 @@ def main(argv=None):
                              + (f"{sw['wall'] / best['wall']:.1f}x faster" if sw["wall"] >= best["wall"]
                                 else f"{best['wall'] / sw['wall']:.1f}x slower"))
             else:
-                parts.append(f"no floodnet run (dx >= 10 m) is at equal or smaller {what}")
+                parts.append(f"no floodnet run (dx >= {min(args.error_dx):g} m) is at equal or smaller {what}")
         verdicts.append(f"Against {lab} ({sw['wall']:.2f} s; arrival {e['arr_mean']:.1f} s, peak depth "
                         f"{e['peak_mean']:.3f} m mean): " + "; ".join(parts) + ".")
     sw20 = next(r for r in err_rows if r["model"] == "SWMM" and r["dx"] == "20")
@@ -429,7 +433,7 @@ def main(argv=None):
     print()
     print(text)
     if not args.no_docs:
-        plot(err_rows, ROOT / "docs" / "floodnet_speed_error.png", T)
+        plot(err_rows, ROOT / "docs" / "floodnet_speed_error.png", T, args.ref_dx)
         write_section(ROOT / "docs" / "benchmarks.md", text)
         log("wrote docs/benchmarks.md (section floodnet) and docs/floodnet_speed_error.png")
 

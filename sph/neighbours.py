@@ -285,14 +285,14 @@ def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, rea
                     k += 1
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, _nrt=False)
 def _count_pairs(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, cnt):
     r2max = radius * radius
     for i in prange(pos.shape[0]):
         cnt[i] = count_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, _nrt=False)
 def _fill_pairs(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, off, nbr):
     r2max = radius * radius
     for i in prange(pos.shape[0]):

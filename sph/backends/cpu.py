@@ -54,6 +54,12 @@ RESIDENT = False
 #: for a given build and thread count (each particle's sum runs in one thread).
 FAST = {"arcp", "contract", "reassoc", "afn", "nsz"}
 
+#: The parallel loops allocate nothing (every array comes from the state), so they run
+#: without Numba's reference counting: with it, the threads paid atomic increments and
+#: decrements on the shared arrays' counters (measured: 3D dam break, 75k particles,
+#: stable scheme, 3.6e5 -> 5.5e5 particle-steps/s; the same counters cost floodnet half
+#: its time).  An allocation added to one of them fails to compile, not silently.
+
 #: options of the per-particle bodies: inlined into the CPU loops and the CUDA kernels
 BODY = dict(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 
@@ -300,7 +306,7 @@ def drift_at(i, pos, vel, kind, dt):
 
 # ---------------------------------------------------------------------------
 # loops
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def summation_density(pos, m, kind, rho, p, kid, rc, dim, rho0, c0, eos_id, p_floor,
                       active, nbr_off, nbr):
     """rho_i = sum_j m_j W(r_ij) over all particles (self included), fluid only;
@@ -317,7 +323,7 @@ def eos_update(rho, kind, p, eos_id, rho0, c0, p_floor):
         eos_at(i, rho, kind, p, eos_id, rho0, c0, p_floor)
 
 
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, eos_id, rho0, c0,
                   active, nbr_off, nbr):
     """Pressure and density of every non-fluid particle from the fluid around it
@@ -332,7 +338,7 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
                          nbr_off, nbr)
 
 
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def forces(pos, vel, rho, inv_rho, p, m, kind, acc,
            gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
            active, nbr_off, nbr):
@@ -345,7 +351,7 @@ def forces(pos, vel, rho, inv_rho, p, m, kind, acc,
                   sk, lap, avc, pg, laminar, mu, alpha, nbr_off, nbr)
 
 
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0,
                  active, nbr_off, nbr):
     """d rho/dt of fluid particles: continuity ``rho_i sum_j V_j v_ij . grad W``
