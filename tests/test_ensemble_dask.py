@@ -70,7 +70,8 @@ def test_command_on_a_local_cluster_matches_the_scenarios_run_one_by_one(tmp_pat
             "--pump-failure", "uniform:0,1h", "--workers", str(WORKERS), "-o", str(out), "--plot", str(png), "--json"]
     r = CliRunner().invoke(main, args)
     assert r.exit_code == 0, r.output
-    d = json.loads(r.output)
+    d = json.loads(r.stdout)
+    assert "scenario/s" not in r.stderr                     # no progress bar off a terminal
     assert d["ensemble"]["samples"] == 6 and d["run"]["workers"] == WORKERS
     # worker processes, listening on the loopback interface only
     assert all(a.startswith("tcp://127.0.0.1:") for a in d["run"]["worker_addresses"])
@@ -189,19 +190,15 @@ def test_a_worker_killed_mid_run_loses_no_scenario(cluster, demo):
 
 
 # ----------------------------------------------------------------------- the progress bar
-def _command(stderr_tty: bool) -> str:
-    """stderr of a 3-scenario run of the command, on a pseudo-terminal or a pipe."""
+def test_progress_bar_counts_scenarios_on_a_terminal():
+    """The command with stderr on a pseudo-terminal (off one there is no bar: the LocalCluster
+    test above)."""
     import pty
 
     cmd = [sys.executable, "-m", "coupling.cli", "ensemble", "demo", "--samples", "3", "--duration", "10min",
            "--workers", "1"]
-    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
-    if not stderr_tty:
-        p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
-        assert p.returncode == 0, p.stderr
-        return p.stderr
     master, slave = pty.openpty()
-    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=slave, env=env)
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=slave, env={**os.environ, "NUMBA_NUM_THREADS": "1"})
     os.close(slave)
     chunks = []
     while True:
@@ -214,12 +211,7 @@ def _command(stderr_tty: bool) -> str:
         chunks.append(data)
     os.close(master)
     assert p.wait(120) == 0
-    return b"".join(chunks).decode(errors="replace")
-
-
-def test_progress_bar_counts_scenarios_on_a_terminal_only():
-    on_tty = _command(stderr_tty=True)
+    on_tty = b"".join(chunks).decode(errors="replace")
     # the bar starts at 0 of 3 scenarios; later updates are drawn at most every 0.1 s (tqdm's
     # mininterval), so which of them show in a 1-second run is not fixed
     assert "ensemble:" in on_tty and "0/3 [" in on_tty and "scenario/s" in on_tty
-    assert "scenario/s" not in _command(stderr_tty=False)
