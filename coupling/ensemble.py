@@ -251,17 +251,6 @@ def build_model(mine: Mine, sample: Sample, setup: RunSetup):
     return FloodModel(mine, scenario, Settings(dx=setup.dx, advection=setup.scheme == "saint-venant"))
 
 
-def _stop_pump(model, k: int) -> None:
-    """Pump k fails now and stays off. floodnet has no public call for a pump failing during
-    a run, so this sets its entries of the model's pump table (floodnet.kernels.step reads
-    state 0 = off and starts a pump only when the suction depth reaches its on-depth):
-    off, an on-depth never reached, no flow."""
-    state, on_depth, flow = model._pmp[8], model._pmp[6], model._pmp[10]
-    state[k] = 0
-    on_depth[k] = math.inf
-    flow[k] = 0.0
-
-
 def solver_compiled() -> bool:
     """Whether this process already holds the solver's compiled time-stepping kernel."""
     from floodnet import kernels
@@ -302,7 +291,7 @@ def _run_sample(mine: Mine, sample: Sample, setup: RunSetup) -> SampleResult:
         while failures and failures[0][0] <= times[j]:
             t_fail, k = failures.pop(0)
             model.advance_to(t_fail)
-            _stop_pump(model, k)
+            model.fail_pump(mine.pumps[k].id)
         model.advance_to(times[j])
         volume[j] = model.storage_volume()
     s = model.summary()

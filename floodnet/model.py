@@ -385,6 +385,18 @@ class FloodModel:
                 "settings": {**asdict(self.settings), "scheme": self.settings.scheme}}
 
     # ------------------------------------------------------------------ stepping
+    def fail_pump(self, pump_id: str):
+        """Pump ``pump_id`` fails now (power lost, drowned) and stays off for the rest of the
+        run: it stops pumping and never restarts, whatever the depth at its suction."""
+        ids = [p.id for p in (self.mine.pumps if self.scenario.pumps else [])]
+        if pump_id not in ids:
+            raise MineError(f"pump {pump_id!r} is not in this run (pumps: {', '.join(ids) or 'none'})")
+        k = ids.index(pump_id)
+        on_depth, state, flow = self._pmp[6], self._pmp[8], self._pmp[10]
+        state[k] = 0
+        on_depth[k] = math.inf   # kernels.step starts a pump only at its on-depth
+        flow[k] = 0.0
+
     def advance_to(self, t_end: float, max_steps: int = 200_000):
         """Advance the model state to time ``t_end`` (s)."""
         while self.time < t_end:

@@ -112,3 +112,27 @@ def test_inflow_stopping_and_the_network_draining_to_dry():
     # what remains after 6 h is a film of less than 1 % of the inflow
     assert fm.storage_volume() < 0.01 * fm.inflow_volume
     assert res.series("node_depth")[-1].max() < 0.01
+
+
+def test_a_pump_that_fails_stays_off_and_the_sump_fills():
+    # the sump of the switching test; its pump fails after 2 h: from then on nothing is
+    # pumped, nothing else leaves (no outlet), so the mine stores all that flows in
+    m = Mine("pump", source="<test pump failure>")
+    m.nodes += [Node("A", 0, 0, 0.0), Node("S", 100, 0, -3.0, "storage",
+                                           storage=StorageCurve(np.array([0.0, 4.0]), np.array([50.0, 50.0])))]
+    m.roadways.append(Roadway("R", "A", "S", RECT, manning_n=0.02))
+    m.pumps.append(Pump("P", "S", None, np.array([[0.0, 0.25], [100.0, 0.2]]), on_depth=2.0, off_depth=0.5))
+    m.inrushes.append(Inrush("A", Hydrograph("constant", rate=0.1)))
+    fm = FloodModel(m, Scenario(duration=4 * 3600.0, report_interval=600.0))
+    fm.advance_to(7200.0)
+    pumped = fm.outflow_volume
+    assert pumped > 0.0, "the pump must have run before it fails for this test to mean anything"
+    stored = fm.storage_volume()
+    fm.fail_pump("P")
+    fm.advance_to(4 * 3600.0)
+    # nothing more leaves the mine, and the 720 m3 that came in since is stored (the
+    # balance closes to rounding, ~1e-12 m3 here; 1e-6 m3 leaves room for summation order)
+    assert fm.outflow_volume == pumped
+    assert abs((fm.storage_volume() - stored) - 0.1 * (4 * 3600.0 - 7200.0)) <= 1e-6
+    with pytest.raises(Exception, match="pump 'Q' is not in this run"):
+        fm.fail_pump("Q")
