@@ -86,14 +86,20 @@ def test_a_one_metre_roadway_beside_a_two_kilometre_one():
     assert fm.steps < 20000
 
 
-def test_a_pump_switching_on_and_off():
-    # 0.1 m3/s into a sump whose pump lifts 0.25 m3/s between 2 m (on) and 0.5 m (off)
+def _sump_with_pump():
+    """0.1 m3/s into a 50 m2 sump whose pump lifts 0.25 m3/s between 2 m (on) and 0.5 m (off)."""
     m = Mine("pump", source="<test pump>")
     m.nodes += [Node("A", 0, 0, 0.0), Node("S", 100, 0, -3.0, "storage",
                                            storage=StorageCurve(np.array([0.0, 4.0]), np.array([50.0, 50.0])))]
     m.roadways.append(Roadway("R", "A", "S", RECT, manning_n=0.02))
     m.pumps.append(Pump("P", "S", None, np.array([[0.0, 0.25], [100.0, 0.2]]), on_depth=2.0, off_depth=0.5))
     m.inrushes.append(Inrush("A", Hydrograph("constant", rate=0.1)))
+    return m
+
+
+def test_a_pump_switching_on_and_off():
+    # 0.1 m3/s into a sump whose pump lifts 0.25 m3/s between 2 m (on) and 0.5 m (off)
+    m = _sump_with_pump()
     fm, res = _run_and_check(m, 6 * 3600.0, report=60.0)
     depth = res.series("node_depth")[:, res.mesh.node_id.index("S")]
     # the sump cycles between the pump's levels: several crossings of both
@@ -117,12 +123,7 @@ def test_inflow_stopping_and_the_network_draining_to_dry():
 def test_a_pump_that_fails_stays_off_and_the_sump_fills():
     # the sump of the switching test; its pump fails after 2 h: from then on nothing is
     # pumped, nothing else leaves (no outlet), so the mine stores all that flows in
-    m = Mine("pump", source="<test pump failure>")
-    m.nodes += [Node("A", 0, 0, 0.0), Node("S", 100, 0, -3.0, "storage",
-                                           storage=StorageCurve(np.array([0.0, 4.0]), np.array([50.0, 50.0])))]
-    m.roadways.append(Roadway("R", "A", "S", RECT, manning_n=0.02))
-    m.pumps.append(Pump("P", "S", None, np.array([[0.0, 0.25], [100.0, 0.2]]), on_depth=2.0, off_depth=0.5))
-    m.inrushes.append(Inrush("A", Hydrograph("constant", rate=0.1)))
+    m = _sump_with_pump()
     fm = FloodModel(m, Scenario(duration=4 * 3600.0, report_interval=600.0))
     fm.advance_to(7200.0)
     pumped = fm.outflow_volume
