@@ -150,13 +150,18 @@ def main():
         path.write_text(doc)
 
 
-READING = """Reading: the octree samples the same field at the same points as the uniform grid
-wherever it refines, so on a closed surface the two meshes are the same triangles (equal
-counts and errors above). The octree pays where the surface is small against the box: for
-the drop in a 4 m box and for the pool it evaluates the field at a fraction of the grid's
-points. On the pool it also meshes only the free surface (the grid meshes the water's contact
-with the floor and walls as well). Per-block marching cubes and the weld cost a fixed
-overhead, so on a tight box around a drop the single uniform call is as fast or faster."""
+READING = """Reading: where the octree refines, it samples the same field at the same points as
+the uniform grid, so where the whole surface lies in its band (the drop; the junction, whose
+water is thinner than the band and is meshed to the floor) the two meshes are the same
+triangles with the same errors. The octree evaluates the field at far fewer points when the
+surface is small against the box: 18x fewer for the drop in a 4 m box (2.5x faster), 3.3x
+fewer for the pool, where it also meshes only the free surface (the grid meshes the water's
+contact with the floor and walls too: 402k triangles against 236k). Its time is not always
+lower: each block is one marching-cubes call (about 1 ms of fixed cost), and when the field is
+cheap (the pool: 0.3 us per point) the calls cost more than the evaluations they save, so
+on the pool and on tight boxes the single uniform call is faster. Memory follows the
+evaluations: the grid holds every point of the box at once (6.3M for the pool), the octree
+one block at a time."""
 
 
 if __name__ == "__main__":
