@@ -154,7 +154,7 @@ READING = """Reading: where the octree refines, it samples the same field at the
 the uniform grid, so where the whole surface lies in its band (the drop; the junction, whose
 water is thinner than the band and is meshed to the floor) the two meshes are the same
 triangles with the same errors. The octree evaluates the field at far fewer points when the
-surface is small against the box: 18x fewer for the drop in a 4 m box (2.5x faster), 3.3x
+surface is small against the box: 18x fewer for the drop in a 4 m box (2.2-2.3x faster), 3.3x
 fewer for the pool, where it also meshes only the free surface (the grid meshes the water's
 contact with the floor and walls too: 402k triangles against 236k). Its time is not always
 lower: each block is one marching-cubes call (about 1 ms of fixed cost), and when the field is
