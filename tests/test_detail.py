@@ -174,3 +174,26 @@ def test_probe_slab_measures_depth_and_discharge():
     assert depth == pytest.approx(0.4, rel=1e-9) and q == pytest.approx(1.2, rel=1e-9)
     # the other way along the roadway is negative
     assert probe.measure(pts, -vel, np.full(len(pts), dx ** 3))[1] == pytest.approx(-1.2, rel=1e-9)
+
+
+def test_an_inrush_at_a_junction_falls_from_the_roof():
+    """A roadway with the inrush at a node in its middle: the water comes from the roof
+    there and leaves through both stub ends."""
+    from coupling.detail import run
+    from mines.model import CrossSection, Hydrograph, Inrush, Mine, Node, Roadway
+
+    sec = CrossSection("rectangle", 3.0, 3.0)
+    mine = Mine("line", nodes=[Node("W", -20, 0, 0), Node("J", 0, 0, 0), Node("E", 20, 0, 0)],
+                roadways=[Roadway("RW", "W", "J", sec), Roadway("RE", "J", "E", sec)],
+                inrushes=[Inrush("J", Hydrograph("constant", rate=0.5))])
+    piece = build_piece(mine, "J")
+    assert piece.inflow_at == "roof" and piece.inflow_stub is None
+    result = run(piece, 0.3, 0.8, frames=1)
+    em = result.layout.emitter
+    assert em.n[2] == -1.0 and em.center[2] > 1.5          # 0.8 of the 3 m walls, facing down
+    assert em.discharge == pytest.approx(0.5, rel=1e-9)
+    b = result.balance()
+    assert abs(b["imbalance_m3"]) < 1e-9 and b["emitted_m3"] > 0
+    # the water has fallen to the floor around the node
+    fr = result.recorder.frames[-1]
+    assert fr.pos[:, 2].min() < 0.3 and np.abs(fr.pos[:, :2]).max() < 3.0
