@@ -865,7 +865,10 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm):
                     Fres[i] = -Fres[i]
             for k in range(nnl):
                 Fres[nlist[k]] = -Fres[nlist[k]]
-            its = _solve_linear(Dg, Fres, delta, net, topo, wk[0], r_list, nlist, 1e-12)
+            # inexact Newton (Eisenstat & Walker 1996): the linear solve need only shrink
+            # the Newton residual by 1e-6; the increments' test below sets the accuracy
+            # (10k-roadway mine, 24 h: 10.6 s at 1e-12, 9.8 s at 1e-6, same Newton count)
+            its = _solve_linear(Dg, Fres, delta, net, topo, wk[0], r_list, nlist, 1e-6)
             stats[0] += 1.0
             stats[1] += its
             dmax = 0.0
