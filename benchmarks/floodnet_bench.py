@@ -399,7 +399,7 @@ def main(argv=None):
     if r10k:
         ok = (not r10k["error"]) and r10k["run"] < 10.0
         verdicts.append(f"{args.duration / 3600:g} h of the 10,000-roadway mine in under 10 s: {'met' if ok else 'not met'} "
-                        f"({r10k['run']:.0f} s to run, {r10k['run'] / 10:.1f}x the target).")
+                        f"({r10k['run']:.2f} s to run, {r10k['run'] / 10:.2f}x the target).")
     ratios = [f"{r['name']} {r['ratio']:.1f}x" for r in speed_rows if not math.isnan(r["ratio"])]
     verdicts.append(f"Faster than SWMM at equal resolution (24 h): {', '.join(ratios)}.")
     fn_rows = [r for r in err_rows if r["model"] == "floodnet" and r["err"]]
