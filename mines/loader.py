@@ -38,10 +38,15 @@ def load(spec: str | os.PathLike) -> Mine:
 
     s = str(spec)
     p = Path(s)
-    if not p.exists() and s in builtin.names():
+    # a file of that name wins over a built-in mine, a folder does not: `mineflood detail
+    # demo -o demo/` leaves a folder named demo that must not hide the demo mine
+    if not p.is_file() and s in builtin.names():
         return builtin.get(s)
-    if not p.exists() and s.startswith(SYNTHETIC_PREFIX):
+    if not p.is_file() and s.startswith(SYNTHETIC_PREFIX):
         return synthetic_from_spec(s)
+    if p.is_dir():
+        raise MineError(f"{s}: is a folder, not a mine file (give a .toml or .inp file inside it, or a built-in "
+                        f"mine: {', '.join(builtin.names())})")
     if p.suffix.lower() == ".inp":
         if not p.exists():
             raise MineError(f"{s}: no such SWMM file")

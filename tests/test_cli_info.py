@@ -213,3 +213,16 @@ def test_as_a_subprocess(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2
     assert "R_BAD" in bad.stderr and bad.stdout == ""
+
+
+def test_a_folder_named_like_a_builtin_mine_does_not_hide_it(tmp_path, monkeypatch):
+    # `mineflood detail demo -o demo/` leaves a folder called demo in the working directory;
+    # `mineflood info demo` there must still mean the built-in mine
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "demo").mkdir()
+    assert len(mines.load("demo").roadways) == 97
+    # any other folder is refused by name, with the fix
+    (tmp_path / "workings").mkdir()
+    r = CliRunner().invoke(main, ["info", "workings"])
+    assert r.exit_code == 2
+    assert "workings: is a folder, not a mine file" in r.output
