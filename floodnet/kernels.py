@@ -1238,11 +1238,16 @@ def node_water_depth(v, net, eta, Af, mode, Q):
         # water stands over the floor: a face drowned in that pool says nothing new
         return eta[v] - z
     # the node's volume ponds below its floor (a node on a slope): the water runs past,
-    # as deep as it flows in the faces beside the node
+    # as deep as it flows in the faces beside the node; where the water comes towards the
+    # node (a pool rising up the slope), never deeper than its surface stands over the
+    # node's floor: the face, half a cell down the slope, would otherwise report the
+    # pool's depth there (on the demo 100 s early at 20 m cells, and grid-dependent)
     d = 0.0
     for k in range(node_ptr[v], node_ptr[v + 1]):
         f = node_adj[k]
         if mode[f] != 0 and Af[f] > 0.0 and fkind[f] != FACE_SHAFT:
             if Af[f] > sections.wetted_area(fshape[f], fw[f], fh[f], ftop[f], d):
-                d = max(d, sections.depth_from_area(fshape[f], fw[f], fh[f], ftop[f], Af[f]))
+                y = sections.depth_from_area(fshape[f], fw[f], fh[f], ftop[f], Af[f])
+                leaving = Q[f] > 0.0 if fL[f] == v else Q[f] < 0.0
+                d = max(d, y if leaving else min(y, fz[f] + y - z))
     return d

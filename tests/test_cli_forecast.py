@@ -347,14 +347,14 @@ def test_solver_failure_exits_1_naming_where_and_when_and_writes_nothing(line_mi
 def test_interrupt_leaves_no_partial_file_and_exits_nonzero(sig, status, word, out_dir):
     out = out_dir / "long.nc"
     p = subprocess.Popen([sys.executable, "-m", "coupling.cli", "forecast", "demo", "-o", str(out),
-                          "--duration", "2d"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+                          "--duration", "30d"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
     try:
         t0 = time.monotonic()
         while not any(n.startswith(".long.nc.tmp-") for n in os.listdir(out_dir)):
             assert p.poll() is None, p.communicate()
             assert time.monotonic() - t0 < 120, "the temporary file never appeared"
             time.sleep(0.05)
-        time.sleep(1.0)                                     # well into writing
+        time.sleep(1.0)                                     # well into writing (30 days take ~30 s)
         p.send_signal(sig)
         stdout, stderr = p.communicate(timeout=120)
     finally:

@@ -29,8 +29,12 @@ def test_arrival_times_and_peak_depths_converge_under_refinement():
     # the same nodes are reached at every resolution
     assert np.array_equal(np.isfinite(s20.arrival_time), np.isfinite(s5.arrival_time))
     # halving the default 20 m cells moves the typical arrival time and peak depth by
-    # less than 2 % (measured: 1.6 % and 0.45 %; halving 10 m cells: 0.7 % and 0.2 %)
+    # less than 2 % (measured: 1.2 % and 0.45 %; halving 10 m cells: 0.7 % and 0.2 %)
     assert np.median(arr_a) < 0.02 and np.median(peak_a) < 0.02
+    # and no node's arrival by more than 5 % (measured 4.5 %, at DV700_2, which the water
+    # reaches as a slowly rising pool; it was 26 % at DV1300_2 while a node's depth was read
+    # from a face half a cell down the slope under such a pool)
+    assert arr_a.max() < 0.05
     # a first-order scheme halves its error with dx: the second halving must change the
     # answers clearly less than the first (measured ratios ~0.5-0.6); the largest changes
     # are at dead-end heading faces, which water reaches as a creeping film
