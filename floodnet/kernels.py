@@ -678,28 +678,27 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
 
 
 @nb.njit(cache=True, inline='always')
-def _scale_outflow(i, f, s, dt, fL, fR, Q, uf, Af, outv):
-    """Cut face f's discharge by the fraction s if it leaves volume i; returns the
-    volume (m^3) no longer passed on, which stays in i and is missing from the other side."""
-    q = Q[f]
-    leaving = (fL[f] == i and q > 0.0) or (fR[f] == i and q < 0.0)
-    if not leaving:
-        return 0.0
-    cut = s * q
-    Q[f] = q - cut
-    if Af[f] > 0.0:
-        uf[f] = Q[f] / Af[f]
-    other = fR[f] if fL[f] == i else fL[f]
-    outv[other] -= dt * abs(cut)
-    return dt * abs(cut)
-
-
-@nb.njit(cache=True, inline='always')
 def _outflow_volume(i, f, dt, fL, fR, Q):
+    """Volume (m^3) face f carries out of volume i in the step; 0 if it flows in."""
     q = Q[f]
     if (fL[f] == i and q > 0.0) or (fR[f] == i and q < 0.0):
         return dt * abs(q)
     return 0.0
+
+
+@nb.njit(cache=True, inline='always')
+def _scale_outflow(i, f, s, dt, fL, fR, Q, uf, Af, outv):
+    """Cut face f's discharge by the fraction s if it leaves volume i; returns the
+    volume (m^3) no longer passed on, which stays in i and is missing from the other side."""
+    kept = s * _outflow_volume(i, f, dt, fL, fR, Q)
+    if kept == 0.0:
+        return 0.0
+    Q[f] -= s * Q[f]
+    if Af[f] > 0.0:
+        uf[f] = Q[f] / Af[f]
+    other = fR[f] if fL[f] == i else fL[f]
+    outv[other] -= kept
+    return kept
 
 
 @jit
