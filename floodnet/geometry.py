@@ -248,3 +248,24 @@ def part_peaks(pkind, pz0, pz1, plen, pheight, pshape, pw, ptop):
         pv[p] = V
         pp[p] = P
     return pe, pv, pp
+
+
+def normal_depth(shape, w, h, top, manning_n, slope, q):
+    """Manning normal depth (m) of discharge q (m^3/s) in a section on a floor slope
+    (rise per metre, positive downhill): Q = A R^(2/3) S^(1/2) / n, by bisection; the
+    section's height if even the full section carries less; None on a level or adverse
+    slope, where no uniform flow exists."""
+    if not slope > 0.0 or q <= 0.0:
+        return None
+    lo, hi = 0.0, float(h)
+    if face_area_radius(shape, w, h, top, hi)[0] * face_area_radius(shape, w, h, top, hi)[1] ** (2 / 3) \
+            * math.sqrt(slope) / manning_n < q:
+        return float(h)
+    for _ in range(80):
+        y = 0.5 * (lo + hi)
+        a, r = face_area_radius(shape, w, h, top, y)
+        if a * r ** (2.0 / 3.0) * math.sqrt(slope) / manning_n < q:
+            lo = y
+        else:
+            hi = y
+    return 0.5 * (lo + hi)

@@ -332,6 +332,13 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     (b, Dg, Fres, delta, etak, V2k, P2k, outv, r_list_buf, n_list_buf, in_list) = wk[1]
     upred = wk[2]
     ymean = wk[3]
+    # per-node exchange counters (m^3, cumulative): what each node's source put in, and
+    # what left the network into each boundary node (negative: came in from it) -- the
+    # network's side of a coupling interface's ledger (coupling.hybrid)
+    node_in = wk[4]
+    node_out = wk[5]
+    # roadways closed to the network (inside a coupled SPH patch): never active, no flow
+    r_closed = wk[6]
     (s_node, s_kind, s_rate, s_ramp, s_tau, s_stop, s_t0, s_t1, s_tt, s_qq) = src
     (p_node, p_to, p_c0, p_c1, p_head, p_flow, p_on, p_off, p_state, p_zout, p_q) = pmp
     courant = prm[0]
@@ -353,6 +360,8 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     # --- active roadways: wet cells, or water at an end above the end invert
     nrl = 0
     for rd in range(nr):
+        if r_closed[rd]:
+            continue
         act = r_active[rd]
         if not act:
             f0 = r_face0[rd]
@@ -608,6 +617,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
         v = nlist[k]
         outv[v] = V[v] + node_src[v]
         _add_kahan(acc, 0, node_src[v])
+        node_in[v] += node_src[v]
     for v in range(n_nodes):
         if not in_list[v] and node_src[v] > 0.0 and is_unknown[v]:
             outv[v] = V[v] + node_src[v]
@@ -636,11 +646,13 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             R = fR[f]
             # flow into or out of a boundary of known level
             if not is_unknown[R] and R < n_nodes:
+                node_out[R] += q
                 if q > 0.0:
                     _add_kahan(acc, 2, q)
                 else:
                     _add_kahan(acc, 0, -q)
             if not is_unknown[L] and L < n_nodes:
+                node_out[L] -= q
                 if q > 0.0:
                     _add_kahan(acc, 0, q)
                 else:

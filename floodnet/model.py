@@ -102,8 +102,12 @@ class Scenario:
 class FloodModel:
     """A network flood model of one mine under one scenario."""
 
-    def __init__(self, mine: Mine, scenario: Scenario | None = None, settings: Settings | None = None):
+    def __init__(self, mine: Mine, scenario: Scenario | None = None, settings: Settings | None = None,
+                 exchange_nodes=()):
+        """``exchange_nodes``: nodes that receive an inflow set from outside while the model
+        runs (``set_inflow_rate``): where a coupled SPH patch hands its water over."""
         self.mine = mine
+        self.exchange_nodes = list(exchange_nodes)
         self.scenario = scenario or Scenario()
         self.settings = settings or Settings()
         self.settings.validate()
@@ -143,6 +147,9 @@ class FloodModel:
         self._wk1 = (z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), np.zeros(nr, dtype=np.int64),
                      np.zeros(nn, dtype=np.int64), np.zeros(nn, dtype=np.bool_))
         self._upred = np.zeros(nf)
+        self.node_inflow = np.zeros(nn)    # m^3 each node's source has put in so far
+        self.node_outflow = np.zeros(nn)   # m^3 that has left through each boundary node so far
+        self.roadway_closed = np.zeros(nr, dtype=np.bool_)  # closed roadways carry no water (coupled patches)
         self._ymean = np.zeros(nv)
         self._vol_t = net.volume_tuple()
         self._net_t = (self._vol_t,
@@ -167,6 +174,15 @@ class FloodModel:
             else:
                 tt.append(0.0); qq.append(0.0)
             s_t1.append(len(tt))
+        self._exchange_k = {}
+        for nid in self.exchange_nodes:
+            if nid not in idx:
+                raise MineError(f"{mine.source}: exchange node {nid!r} is not in the mine")
+            # a constant source whose rate is set before each coupling interval
+            self._exchange_k[nid] = len(s_node)
+            s_node.append(idx[nid]); s_kind.append(HYDROGRAPH_KINDS["constant"])
+            s_rate.append(0.0); s_ramp.append(0.0); s_tau.append(1.0); s_stop.append(math.inf)
+            s_t0.append(len(tt)); tt.append(0.0); qq.append(0.0); s_t1.append(len(tt))
         i64 = lambda x: np.asarray(x, dtype=np.int64)
         f64 = lambda x: np.asarray(x, dtype=np.float64)
         self._src = (i64(s_node), i64(s_kind), f64(s_rate), f64(s_ramp), f64(s_tau), f64(s_stop), i64(s_t0),
@@ -397,11 +413,111 @@ class FloodModel:
         on_depth[k] = math.inf   # kernels.step starts a pump only at its on-depth
         flow[k] = 0.0
 
+    def set_inflow_rate(self, node_id: str, rate_m3s: float):
+        """From now on, ``rate_m3s`` (m^3/s) flows in at exchange node ``node_id``; a negative
+        rate takes water out (a patch's emitter drawing on the network): the caller keeps
+        it within what the node holds, since positivity clips the rest (``clipped_volume``)."""
+        if node_id not in self._exchange_k:
+            raise MineError(f"node {node_id!r} is not an exchange node of this model")
+        if not math.isfinite(rate_m3s):
+            raise MineError(f"inflow at {node_id!r} must be a finite rate, got {rate_m3s!r}")
+        self._src[2][self._exchange_k[node_id]] = rate_m3s
+
+    def close_roadways(self, roadway_ids, closed: bool = True):
+        """Close (or reopen) roadways: a closed roadway carries no water, whatever the
+        levels at its ends (the part of the mine an SPH patch computes instead)."""
+        ids = {r.id: k for k, r in enumerate(self.mine.roadways)}
+        for rid in roadway_ids:
+            if rid not in ids:
+                raise MineError(f"roadway {rid!r} is not in the mine")
+            k = ids[rid]
+            self.roadway_closed[k] = closed
+            if closed:
+                net = self.net
+                f0, n = net.r_face0[k], net.r_ncell[k]
+                if np.any(self.V[net.r_cell0[k]:net.r_cell0[k] + n] > 0):
+                    raise MineError(f"roadway {rid!r} holds water: only a dry roadway can be closed")
+                self._r_active[k] = False
+                for a in (self.Q, self._uf, self._Af):
+                    a[f0:f0 + n + 1] = 0.0
+                self._mode[f0:f0 + n + 1] = 0
+
+    def deposit(self, volume_index: int, volume_m3: float):
+        """Add ``volume_m3`` of still water to network volume ``volume_index`` (a node or a
+        cell), booked as inflow there: water handed over from outside (a patch's contents
+        when it closes).  The level follows from the new volume."""
+        v = int(volume_index)
+        if not (math.isfinite(volume_m3) and volume_m3 >= 0.0) or not self._is_unknown[v]:
+            raise MineError(f"cannot deposit {volume_m3!r} m3 into {self.describe_volume(v)}")
+        if volume_m3 == 0.0:
+            return
+        self.V[v] += volume_m3
+        K._add_kahan(self._acc, 0, volume_m3)
+        if v < self.net.n_nodes:
+            self.node_inflow[v] += volume_m3
+        self.eta[v] = self._level_of(v, self.V[v])
+        rd = int(self.net.vroad[v])
+        if rd >= 0:
+            self._r_active[rd] = True
+
+    def withdraw(self, volume_index: int, volume_m3: float):
+        """Take ``volume_m3`` (at most what it holds) out of network volume ``volume_index``,
+        booked as negative inflow there: water handed to outside (a patch taking over a
+        node)."""
+        v = int(volume_index)
+        if not (math.isfinite(volume_m3) and 0.0 <= volume_m3 <= self.V[v] * (1 + 1e-12)) or not self._is_unknown[v]:
+            raise MineError(f"cannot withdraw {volume_m3!r} m3 from {self.describe_volume(v)} "
+                            f"(it holds {self.V[v]:.6g} m3)")
+        volume_m3 = min(volume_m3, float(self.V[v]))
+        self.V[v] -= volume_m3
+        K._add_kahan(self._acc, 0, -volume_m3)
+        if v < self.net.n_nodes:
+            self.node_inflow[v] -= volume_m3
+        self.eta[v] = self._level_of(v, self.V[v])
+
+    def _level_of(self, v: int, volume: float) -> float:
+        """The level (m) at which volume v holds ``volume`` m^3 (bisection to 1e-12 m)."""
+        lo = float(self.net.vz0[v])
+        if volume <= 0.0:
+            return lo
+        hi = lo + 1.0
+        while K._vol(v, hi, self._net_t)[0] < volume:
+            hi = lo + 2.0 * (hi - lo)
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if K._vol(v, mid, self._net_t)[0] < volume:
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo < 1e-12:
+                break
+        return hi
+
+    def suspend_inrush(self, node_id: str, suspended: bool = True):
+        """Stop (or restart) the network's own inflow at inrush node ``node_id``: while a
+        patch there receives the hydrograph itself.  Restarting resumes the hydrograph
+        where it stands in time."""
+        hits = [k for k, i in enumerate(self.inrushes) if i.node == node_id]
+        if not hits:
+            raise MineError(f"node {node_id!r} has no inrush in this run")
+        for k in hits:
+            self._src[5][k] = 0.0 if suspended else self.inrushes[k].hydrograph.stop_time
+
+    def set_boundary_level(self, node_id: str, level_m: float):
+        """The water level (m) held at fixed-level outlet ``node_id`` from now on."""
+        i = self.mine.node_index()[node_id]
+        if self.net.vkind[i] != FIXED:
+            raise MineError(f"node {node_id!r} is not a fixed-level outlet")
+        if not math.isfinite(level_m):
+            raise MineError(f"level at {node_id!r} must be finite, got {level_m!r}")
+        self._bc[i] = level_m
+
     def advance_to(self, t_end: float, max_steps: int = 200_000):
         """Advance the model state to time ``t_end`` (s)."""
         while self.time < t_end:
             status, t, dt, steps, where = K.advance(self.time, self._dt_prev, float(t_end), self._net_t, self._topo,
-                                                   self._state_tuple(), (self._wk0, self._wk1, self._upred, self._ymean), self._src, self._pmp,
+                                                   self._state_tuple(), (self._wk0, self._wk1, self._upred, self._ymean, self.node_inflow, self.node_outflow,
+                                                    self.roadway_closed), self._src, self._pmp,
                                                    self._prm, self._acc, self._hz, self._thr, max_steps)
             self.time = float(t)
             self._dt_prev = float(dt)
@@ -441,33 +557,46 @@ class FloodModel:
         ``report_interval`` (s). Observers get ``open(mesh)``, ``write(snapshot)`` at
         every report time (including t = 0) and ``close(summary)`` at the end.
         ``progress(t, duration, steps, wall_s)`` is called after each report."""
-        duration = self.scenario.duration if duration is None else float(duration)
-        dtr = self.scenario.report_interval if report_interval is None else float(report_interval)
-        if not (math.isfinite(duration) and duration > 0):
-            raise MineError(f"duration must be a positive number of seconds, got {duration!r}")
-        if not (math.isfinite(dtr) and dtr > 0):
-            raise MineError(f"report interval must be a positive number of seconds, got {dtr!r}")
-        results = Results(self.mesh())
-        obs = [results, *observers]
-        for o in obs:
-            o.open(self.mesh())
-        wall0 = _time.perf_counter()
-        snap = self.snapshot()
+        return run_reporting(self, duration, report_interval, observers, progress)
+
+
+def run_reporting(model, duration=None, report_interval=None, observers=(), progress=None, on_report=None):
+    """The controller of a run: advance ``model`` (a FloodModel, or anything with its
+    ``mesh``, ``snapshot``, ``advance_to``, ``summary``, ``scenario``, ``steps`` and
+    ``time``) report by report, handing the mesh, each snapshot and the summary to the
+    observers; ``on_report()`` runs before each snapshot is taken (t = 0 included)."""
+    duration = model.scenario.duration if duration is None else float(duration)
+    dtr = model.scenario.report_interval if report_interval is None else float(report_interval)
+    if not (math.isfinite(duration) and duration > 0):
+        raise MineError(f"duration must be a positive number of seconds, got {duration!r}")
+    if not (math.isfinite(dtr) and dtr > 0):
+        raise MineError(f"report interval must be a positive number of seconds, got {dtr!r}")
+    mesh = model.mesh()
+    results = Results(mesh)
+    obs = [results, *observers]
+    for o in obs:
+        o.open(mesh)
+    wall0 = _time.perf_counter()
+    if on_report is not None:
+        on_report()
+    snap = model.snapshot()
+    for o in obs:
+        o.write(snap)
+    n_rep = int(math.ceil(duration / dtr - 1e-9))
+    for k in range(1, n_rep + 1):
+        model.advance_to(min(k * dtr, duration))
+        if on_report is not None:
+            on_report()
+        snap = model.snapshot()
         for o in obs:
             o.write(snap)
-        n_rep = int(math.ceil(duration / dtr - 1e-9))
-        for k in range(1, n_rep + 1):
-            self.advance_to(min(k * dtr, duration))
-            snap = self.snapshot()
-            for o in obs:
-                o.write(snap)
-            if progress is not None:
-                progress(self.time, duration, self.steps, _time.perf_counter() - wall0)
-        summ = self.summary()
-        summ.extra["wall_s"] = _time.perf_counter() - wall0
-        for o in obs:
-            o.close(summ)
-        return results
+        if progress is not None:
+            progress(model.time, duration, model.steps, _time.perf_counter() - wall0)
+    summ = model.summary()
+    summ.extra["wall_s"] = _time.perf_counter() - wall0
+    for o in obs:
+        o.close(summ)
+    return results
 
 
 class Results:

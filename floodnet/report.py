@@ -30,6 +30,8 @@ class NetworkMesh:
     edge_full_area: np.ndarray    # m^2
     crs: str | None = None
     mine_name: str = ""
+    #: coupled SPH patches' interfaces, one (patch node, roadway, role) each; None: none
+    interfaces: list | None = None
 
 
 @dataclass
@@ -46,6 +48,11 @@ class Snapshot:
     flooded_volume: float         # m^3 of water in the mine
     inflow_volume: float          # m^3 that entered since t = 0
     outflow_volume: float         # m^3 that left (outlets, pumps to surface) since t = 0
+    #: per interface of the mesh's patches: m^3/s from the patch into the network over the
+    #: report interval that ends here (negative: into the patch); None without patches
+    interface_discharge: np.ndarray | None = None
+    #: per interface: 1 while its patch runs, 0 once the network has the node
+    interface_online: np.ndarray | None = None
 
 
 @dataclass
