@@ -115,6 +115,15 @@ def stub_length(width: float, roadway_plan_length: float) -> float:
     return min(max(STUB_WIDTHS * width, STUB_MIN_M), STUB_MAX_M, roadway_plan_length)
 
 
+def _stub_length(rid: str, width: float, plan: float, given: dict | None) -> float:
+    if not given or rid not in given:
+        return stub_length(width, plan)
+    L = float(given[rid])
+    if not (math.isfinite(L) and 0 < L <= plan + 1e-9):
+        raise MineError(f"stub length {L!r} m for roadway {rid}: give a length in (0, {plan:.3g}] m")
+    return min(L, plan)
+
+
 def _node_or_error(mine: Mine, node_id: str):
     ids = mine.node_index()
     if node_id in ids:
@@ -170,8 +179,10 @@ def _classify(stubs: list, inrush_here: bool) -> str:
     return "roadway"
 
 
-def build_piece(mine: Mine, node_id: str, rate: float | None = None) -> Piece:
-    """The piece around ``node_id``; ``rate`` (m^3/s) replaces the inrush's rate."""
+def build_piece(mine: Mine, node_id: str, rate: float | None = None, stub_lengths: dict | None = None) -> Piece:
+    """The piece around ``node_id``; ``rate`` (m^3/s) replaces the inrush's rate;
+    ``stub_lengths`` (roadway id -> m in plan, at most the roadway's plan length)
+    replaces the default stub lengths (a whole small scene in SPH: a study's reference)."""
     node = _node_or_error(mine, node_id)
     if rate is not None and not (math.isfinite(rate) and rate > 0):
         raise MineError(f"--rate {rate!r}: the inflow must be a positive number of m3/s (e.g. --rate 1.5)")
@@ -222,7 +233,7 @@ def build_piece(mine: Mine, node_id: str, rate: float | None = None) -> Piece:
             notes.append(f"roadway {rid}: {note}")
         stubs.append(Stub(roadway=rid, far_node=far.id, role="inflow" if rid == up_id else "outflow",
                           direction=((far.x - node.x) / plan, (far.y - node.y) / plan),
-                          slope=(z_far - z_here) / plan, length=stub_length(width, plan),
+                          slope=(z_far - z_here) / plan, length=_stub_length(rid, width, plan, stub_lengths),
                           floor_offset=z_here - node.z, width=width, wall_height=wall, arched=arched,
                           section=f"{r.section.shape} {r.section.width:g} x {r.section.height:g} m"))
     at = "stub" if up_id is not None else ("dead end" if len(stubs) == 1 else "roof")

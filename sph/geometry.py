@@ -271,8 +271,10 @@ def hydrostatic_density(z, surface_z, scheme: Scheme, rho0, c0, g):
 
 
 def build_particles(fluid_pts, wall_pts, scheme: Scheme, dx, dim, rho0, c0, g=9.81,
-                    surface_z=None, fluid_vel=None) -> Particles:
-    """Fluid + wall particles with masses and densities for ``scheme``.
+                    surface_z=None, fluid_vel=None, allow_empty=False) -> Particles:
+    """Fluid + wall particles with masses and densities for ``scheme``.  No fluid is an
+    error (dx too coarse for the block) unless ``allow_empty`` (a scene that starts dry
+    and fills through an emitter).
 
     The fluid starts from the hydrostatic field below ``surface_z`` (if given; the
     top of each block by default is the caller's choice).  Summation schemes:
@@ -280,7 +282,8 @@ def build_particles(fluid_pts, wall_pts, scheme: Scheme, dx, dim, rho0, c0, g=9.
     lattice; continuity schemes: ``m = rho dx^dim``.
     """
     _check_dx(dx)
-    if len(fluid_pts) == 0:
+    fluid_pts = np.asarray(fluid_pts, float).reshape(-1, 3)
+    if len(fluid_pts) == 0 and not allow_empty:
         raise ValueError(f"no fluid particles at dx = {dx} m (dx larger than the fluid block?)")
     if surface_z is not None:
         rho_f = hydrostatic_density(fluid_pts[:, 2], surface_z, scheme, rho0, c0, g)

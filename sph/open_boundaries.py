@@ -97,6 +97,29 @@ class Emitter:
         vel = np.tile(self.speed * self.n, (len(pts), 1))
         sim.particles.append(pts, vel, sim.rho0, self.mass, BUFFER)
 
+    def set_speed(self, speed: float) -> None:
+        """From now on the face injects at ``speed`` (m/s, >= 0; 0 closes it): the
+        buffer particles already in place are set moving at the new speed too, so the
+        discharge changes at once (a coupled patch's inflow follows the network's)."""
+        if not (math.isfinite(speed) and speed >= 0.0):
+            raise ValueError(f"emitter speed must be finite and >= 0, got {speed}")
+        self.speed = float(speed)
+        if self.sim is None:
+            return
+        sim = self.sim
+        st, be = sim.state, sim.backend
+        mine = be.select_in_slab(st.pos, st.kind, BUFFER, self.center, self.n, -self.depth - 0.5 * sim.dx, 0.0,
+                                 self.e1, 0.5 * self.width + 1e-9 * sim.dx)
+        if len(mine):
+            be.convert(st, mine, BUFFER, self.speed * self.n)
+            sim._stale = be.RESIDENT
+        self.discharge = self.n_face * sim.dx ** (sim.dim - 1) * self.speed
+
+    @property
+    def face_area(self) -> float:
+        """Area (m^2; m in 2D) of the face as sampled: discharge = face_area * speed."""
+        return self.n_face * self.sim.dx ** (self.sim.dim - 1)
+
     def apply(self, sim, dt) -> bool:
         st, be = sim.state, sim.backend
         # buffer particles of this face that crossed the plane: 0 <= s < depth, |t| <= width/2
@@ -133,14 +156,82 @@ class Absorber:
                                 strict=True)
         changed = len(out) > 0
         if changed:
-            m = be.take(st.m, out)
-            self._m += float(m.sum())
-            self._p += (m[:, None] * be.take(st.vel, out)).sum(axis=0)
-            self.mass_total += float(m.sum())
-            be.remove(st, out)
+            self._take_out(sim, out)
+        self._close_interval(sim)
+        return changed
+
+    def _take_out(self, sim, idx):
+        """Remove particles ``idx``, counting their mass and momentum as crossed."""
+        st, be = sim.state, sim.backend
+        m = be.take(st.m, idx)
+        self._m += float(m.sum())
+        self._p += (m[:, None] * be.take(st.vel, idx)).sum(axis=0)
+        self.mass_total += float(m.sum())
+        be.remove(st, idx)
+
+    def _close_interval(self, sim):
         if sim.t >= self._t0 + self.interval - 1e-12:
             self.records.append((self._t0, sim.t, self._m, *self._p))
             self._t0 = sim.t
             self._m = 0.0
             self._p = np.zeros(3)
+
+
+class LevelOutlet(Absorber):
+    """An absorber that holds a downstream water level: the outlet of a coupled patch,
+    where the network's water at the stub end sets the condition (backwater).
+
+    Past the plane lies a zone ``zone`` metres long (the roadway goes on there).  Fluid
+    in the zone below ``level`` (m above the floor at the plane, along ``up``) stands for
+    the downstream water: it moves at ``out_speed`` (m/s along the normal, the network's
+    velocity there) and is removed when it leaves the zone's far end.  Fluid past the
+    plane above ``level`` spills out at once.  With ``level = 0`` this is a free outfall,
+    the plain ``Absorber``; with the downstream water deep and slow, the zone fills to
+    that level and its hydrostatic pressure holds the patch's water back.  Everything
+    removed is counted as crossing, whichever way it left."""
+
+    def __init__(self, point, normal, up, zone, interval=0.1, name="outlet"):
+        super().__init__(point, normal, interval, name)
+        u = np.asarray(up, float)
+        u = u - (u @ self.n) * self.n
+        self.up = u / np.linalg.norm(u)
+        if not (math.isfinite(zone) and zone > 0):
+            raise ValueError("level outlet zone must have a positive length")
+        self.zone = float(zone)
+        self.level = 0.0
+        self.out_speed = 0.0
+
+    def set_downstream(self, level: float, speed: float) -> None:
+        """Depth (m above the floor at the plane) and speed (m/s, leaving) of the water
+        beyond the outlet, from now on."""
+        if not (math.isfinite(level) and level >= 0.0 and math.isfinite(speed)):
+            raise ValueError(f"downstream level must be >= 0 and speed finite, got {level}, {speed}")
+        self.level = float(level)
+        self.out_speed = max(float(speed), 0.0)
+
+    def apply(self, sim, dt) -> bool:
+        st, be = sim.state, sim.backend
+        big = 1e6
+        changed = False
+        beyond = be.select_in_slab(st.pos, st.kind, FLUID, self.point, self.n, self.zone, math.inf, self.n,
+                                   math.inf, strict=True)
+        if len(beyond):
+            self._take_out(sim, beyond)
+            changed = True
+        # above the downstream surface: |(x - p - (level + big) up) . up| <= big
+        spill = be.select_in_slab(st.pos, st.kind, FLUID, self.point + (self.level + big) * self.up, self.n, 0.0,
+                                  self.zone, self.up, big, strict=True)
+        if len(spill):
+            self._take_out(sim, spill)
+            changed = True
+        if self.level > 0.0:
+            # never faster than the scene's design speed, which sets its sound speed: a
+            # steep roadway's supercritical water beyond holds nothing back anyway
+            speed = min(self.out_speed, sim.u_max)
+            held = be.select_in_slab(st.pos, st.kind, FLUID, self.point + 0.5 * self.level * self.up, self.n, 0.0,
+                                     self.zone, self.up, 0.5 * self.level, strict=True)
+            if len(held):
+                be.convert(st, held, FLUID, speed * self.n)
+                sim._stale = be.RESIDENT
+        self._close_interval(sim)
         return changed
