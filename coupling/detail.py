@@ -111,11 +111,13 @@ def _stub_shape(stub: Stub, back: float, beyond: float = 0.0):
     return geo.Roadway(start, end, stub.width, stub.wall_height, arched=stub.arched)
 
 
-def layout(piece: Piece, dx: float, scheme) -> Layout:
+def layout(piece: Piece, dx: float, scheme, outlets: str = "free") -> Layout:
     """Shapes, walls, emitter and absorbers of ``piece`` at spacing ``dx`` (raises
-    MineError when ``dx`` is too coarse for a roadway or for the inflow)."""
+    MineError when ``dx`` is too coarse for a roadway or for the inflow).  ``outlets``:
+    ``"free"`` (free outfalls, a stand-alone detail run) or ``"level"`` (outlets that
+    hold a downstream level, ``sph.open_boundaries.LevelOutlet``: a coupled patch)."""
     from sph import geometry as geo
-    from sph.open_boundaries import Absorber, Emitter
+    from sph.open_boundaries import Absorber, Emitter, LevelOutlet
 
     _check_resolution(piece, dx)
     nl = geo.n_layers(scheme, dx)
@@ -170,7 +172,12 @@ def layout(piece: Piece, dx: float, scheme) -> Layout:
     for k, (s, sh) in enumerate(zip(piece.stubs, shapes)):
         if s.role == "outflow":
             clips.append((sh.end, sh.t))
-            absorbers.append(Absorber(sh.end - beyond[k] * sh.t, sh.t, interval=0.1, name=s.roadway))
+            if outlets == "level":
+                # the zone stops a spacing short of the floor's end
+                absorbers.append(LevelOutlet(sh.end - beyond[k] * sh.t, sh.t, sh.n, (beyond[k] - dx), interval=0.1,
+                                             name=s.roadway))
+            else:
+                absorbers.append(Absorber(sh.end - beyond[k] * sh.t, sh.t, interval=0.1, name=s.roadway))
     # the face rows sit on the particle lattice, the lowest half a spacing above the
     # floor, and the start water a spacing in front
     lift = 0.5 * face_h
@@ -220,7 +227,8 @@ def build_simulation(lay: Layout, scheme, backend: str = "cpu"):
 
     c0 = scheme.c0_factor * lay.u_max
     parts = geo.build_particles(lay.start_fluid, lay.walls, scheme, lay.dx, 3, RHO0, c0, G,
-                                fluid_vel=tuple(lay.emitter.speed * lay.emitter.n))
+                                fluid_vel=tuple(lay.emitter.speed * lay.emitter.n),
+                                allow_empty=len(lay.start_fluid) == 0)
     pad = 2 * lay.dx
     return Simulation(parts, scheme, Domain(lay.lo - pad, lay.hi + pad), 3, lay.dx, u_max=lay.u_max,
                       rho0=RHO0, gravity=(0.0, 0.0, -G), emitters=[lay.emitter], absorbers=lay.absorbers,

@@ -161,7 +161,6 @@ def write_outputs(result, out: Path, *, mine_spec: str, settings: dict, run_s: f
 
 def _write_all(result, d: Path, *, mine_spec, settings, run_s) -> dict:
     from sph.io import write_vtu
-    from sph.reconstruct import reconstruct
 
     from . import render
     from .detail import floor_heights, roadway_surface
@@ -181,39 +180,8 @@ def _write_all(result, d: Path, *, mine_spec, settings, run_s) -> dict:
     write_mesh(d / "meshes" / "roadway", room.vertices, room.faces)
     room_height, _ = floor_heights(lay.shapes, room.vertices[room.faces].mean(axis=1))
 
-    # the water of every frame: height above the floor, surface mesh, plan depth
-    ext, footprint = plan_grid(lay)
-    meshes, plans, heights = [], [], []
-    for k, fr in enumerate(rec.frames):
-        hgt, _ = floor_heights(lay.shapes, fr.pos) if len(fr.pos) else (np.zeros(0), None)
-        heights.append(hgt)
-        write_vtu(d / "particles" / f"water_{k:03d}.vtu", fr.pos,
-                  {"velocity": fr.vel, "height_above_floor_m": hgt, "free_surface": fr.surface.astype(np.int32)})
-        if len(fr.pos) >= 2:
-            mesh = reconstruct(fr.pos, fr.vol, fr.surface, dx)
-        else:
-            mesh = None
-        depth = floor_heights(lay.shapes, mesh.vertices)[0] if mesh is not None and len(mesh.vertices) else None
-        if mesh is not None:
-            write_mesh(d / "meshes" / f"water_{k:03d}", mesh.vertices, mesh.faces,
-                       {"depth_m": depth} if depth is not None else None)
-        meshes.append((mesh, depth))
-        plans.append(render.plan_depth(fr.pos, fr.vol, (ext[0], ext[2]), PLAN_CELLS * dx,
-                                       (footprint.shape[0] // PLAN_CELLS, footprint.shape[1] // PLAN_CELLS)))
-    finite = [p[np.isfinite(p)] for p in plans if np.isfinite(p).any()]
-    top = max((float(np.percentile(p, 99)) for p in finite), default=0.1)
-    vmax = max(0.1, math.ceil(top * 10) / 10)
-    pngs = []
-    for k, fr in enumerate(rec.frames):
-        mesh, depth = meshes[k]
-        probes = rec.rows[k]
-        path = d / "images" / f"frame_{k:03d}.png"
-        render.render_frame(path, water=mesh, water_depth=depth, room=room, room_height=room_height,
-                            plan=plans[k], plan_extent=ext, footprint=footprint, vmax=vmax,
-                            title=f"{piece.mine}: {piece.node} ({piece.kind}), t = {fr.t:.1f} s, "
-                                  f"inflow {piece.inflow_m3s:g} m\u00b3/s",
-                            labels=stub_labels(lay), arrows=flow_arrows(lay), probe_text=probe_labels(lay, probes))
-        pngs.append(path)
+    meshes, heights, pngs, vmax = draw_frames(lay, rec.frames, rec.rows, d, room=room, room_height=room_height,
+                                              particles=True)
     shutil.copyfile(pngs[-1], d / "images" / "final.png")
     render.write_animation(d / "images" / "detail.gif", pngs)
 
@@ -230,6 +198,57 @@ def _write_all(result, d: Path, *, mine_spec, settings, run_s) -> dict:
             "water_below_floor_end": int((heights[-1] < -dx).sum()) if len(heights[-1]) else 0,
             "probes": dict(zip(rec.header(), rec.rows[-1])),
             "meshes": [m.stats if m is not None else None for m, _ in meshes]}
+
+
+def draw_frames(lay, frames, rows, d: Path, *, room=None, room_height=None, particles=False, title=None):
+    """Meshes and images of ``frames`` (``coupling.detail.Frame``) of a piece laid out as
+    ``lay``, written under ``d`` (``meshes/``, ``images/``, with ``particles`` also
+    ``particles/``); ``rows``: the probes' [t, depth, discharge, ...] at each frame.
+    Returns (meshes, heights above the floor, image paths, depth colour scale)."""
+    from sph.io import write_vtu
+    from sph.reconstruct import reconstruct
+
+    from . import render
+    from .detail import floor_heights, roadway_surface
+    from .writers.meshes import write_mesh
+
+    piece, dx = lay.piece, lay.dx
+    for sub in ("meshes", "images") + (("particles",) if particles else ()):
+        (d / sub).mkdir(exist_ok=True)
+    if room is None:
+        room = roadway_surface(lay, dx)
+        room_height, _ = floor_heights(lay.shapes, room.vertices[room.faces].mean(axis=1))
+    # the water of every frame: height above the floor, surface mesh, plan depth
+    ext, footprint = plan_grid(lay)
+    meshes, plans, heights = [], [], []
+    for k, fr in enumerate(frames):
+        hgt, _ = floor_heights(lay.shapes, fr.pos) if len(fr.pos) else (np.zeros(0), None)
+        heights.append(hgt)
+        if particles:
+            write_vtu(d / "particles" / f"water_{k:03d}.vtu", fr.pos,
+                      {"velocity": fr.vel, "height_above_floor_m": hgt, "free_surface": fr.surface.astype(np.int32)})
+        mesh = reconstruct(fr.pos, fr.vol, fr.surface, dx) if len(fr.pos) >= 2 else None
+        depth = floor_heights(lay.shapes, mesh.vertices)[0] if mesh is not None and len(mesh.vertices) else None
+        if mesh is not None:
+            write_mesh(d / "meshes" / f"water_{k:03d}", mesh.vertices, mesh.faces,
+                       {"depth_m": depth} if depth is not None else None)
+        meshes.append((mesh, depth))
+        plans.append(render.plan_depth(fr.pos, fr.vol, (ext[0], ext[2]), PLAN_CELLS * dx,
+                                       (footprint.shape[0] // PLAN_CELLS, footprint.shape[1] // PLAN_CELLS)))
+    finite = [p[np.isfinite(p)] for p in plans if np.isfinite(p).any()]
+    top = max((float(np.percentile(p, 99)) for p in finite), default=0.1)
+    vmax = max(0.1, math.ceil(top * 10) / 10)
+    pngs = []
+    for k, fr in enumerate(frames):
+        mesh, depth = meshes[k]
+        path = d / "images" / f"frame_{k:03d}.png"
+        head = title or f"{piece.mine}: {piece.node} ({piece.kind})"
+        render.render_frame(path, water=mesh, water_depth=depth, room=room, room_height=room_height,
+                            plan=plans[k], plan_extent=ext, footprint=footprint, vmax=vmax,
+                            title=f"{head}, t = {fr.t:.1f} s, inflow {piece.inflow_m3s:g} m\u00b3/s",
+                            labels=stub_labels(lay), arrows=flow_arrows(lay), probe_text=probe_labels(lay, rows[k]))
+        pngs.append(path)
+    return meshes, heights, pngs, vmax
 
 
 def plan_grid(lay):

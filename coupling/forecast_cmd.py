@@ -390,13 +390,42 @@ def format_summary(d: dict) -> str:
     row("run", f"{d['steps']:,} steps in {d['wall_s']:.1f} s"
                + (" (including compiling the solver: first run only)" if d.get("compiled_solver") else "")
                + (f", {sp:,.0f}x real time" if sp else ""))
+    if d.get("patches") is not None:
+        out += _format_patches(d["patches"])
     if d["warnings"]:
         n = len(d["warnings"])
-        row("warnings", f"{n} about the mine:")
+        row("warnings", f"{n} about the mine:" if d.get("patches") is None else f"{n} (the mine and the patches):")
         out += [f"    - {w}" for w in d["warnings"]]
     o = d["output"]
     row("output", f"{o['path']} ({o['format']})" if o else "none (give -o PATH to keep the forecast)")
     return "\n".join(out)
+
+
+def _format_patches(pd: dict) -> list[str]:
+    """The detail-patch block: what was chosen and why, what it did and cost, what was left out."""
+    out = [f"  {'patches':<10} --patches {pd['asked']}: {len(pd['chosen'])} chosen, "
+           f"{pd['sph_wall_s']:.0f} s of SPH (budget {pd['budget_s']:g} s)"]
+    runs = {r["node"]: r for r in pd["runs"]}
+    for c in pd["chosen"]:
+        r = runs.get(c["node"], {})
+        est = f", estimated {c['estimated_wall_s']:.0f} s" if c.get("estimated_wall_s") else ""
+        out.append(f"    - {c['node']} ({c['mode']}{est}): {c['reason']}")
+        if r:
+            what = []
+            if r.get("quasi_steady_at_s") is not None:
+                what.append(f"quasi-steady at {format_clock(r['quasi_steady_at_s'])}, then a junction table")
+            for m in r.get("measurements", []):
+                src = "from the cache" if m["from_cache"] else f"{m['wall_s']:.0f} s"
+                sh = ", ".join(f"{k} {v:.2f}" for k, v in m["shares"].items())
+                what.append(f"measured at {m['q_in_m3_s']:.3g} m3/s ({src}): split {sh}")
+            if r.get("closed_at_s") is not None:
+                what.append(f"handed to the network at {format_clock(r['closed_at_s'])} ({r['closed_because']})")
+            worst = max((abs(i["mismatch_m3"]) for i in r.get("interfaces", [])), default=0.0)
+            what.append(f"{r['wall_s']:.0f} s of SPH; interface counts agree to {worst:.1g} m3")
+            out += [f"        {w}" for w in what]
+    for n in pd["left_out"]:
+        out.append(f"    - {n}")
+    return out
 
 
 # ----------------------------------------------------------------------- running
@@ -475,6 +504,55 @@ def _version() -> str:
         return ""
 
 
+def _build_model(mine, scenario, settings, patches: str, backend: str, detail: dict, quiet: bool):
+    """(model, notes): the network alone for --patches none (notes None), else the hybrid
+    model with the patches asked for or chosen, and what was chosen and left out."""
+    from floodnet.model import FloodModel
+    from mines import MineError
+
+    from . import patches as P
+    from .hybrid import PATCH_DX_M, HybridModel
+
+    try:
+        spec = P.parse(patches, mine)
+    except MineError as e:
+        raise BadInput(str(e)) from None
+    if spec == []:
+        return FloodModel(mine, scenario, settings), None
+    budget = float(detail.get("budget", 600.0))
+    pdx = float(detail["dx"]) if detail.get("dx") is not None else PATCH_DX_M
+    if spec == "auto":
+        if not quiet:
+            click.echo("choosing patches: a network-only run first ...", err=True)
+        chosen, notes = P.choose(mine, scenario, settings, budget_s=budget, dx=pdx)
+        nodes = [(c.node, c.mode) for c in chosen]
+        chosen_d = [c.to_dict() for c in chosen]
+    else:
+        nodes, notes = spec, []
+        chosen_d = [{"node": n, "mode": md, "reason": "asked for (--patches)", "estimated_wall_s": None}
+                    for n, md in nodes]
+    if not nodes:
+        return FloodModel(mine, scenario, settings), {"chosen": [], "notes": notes}
+    cache = detail.get("cache")
+    if cache is None:
+        from .closure import default_cache_dir
+        cache = default_cache_dir()
+    elif str(cache).lower() == "none":
+        cache = None
+    kw = {"interval": float(detail["interval"])} if detail.get("interval") is not None else {}
+    est = {c["node"]: c["estimated_wall_s"] for c in chosen_d}
+    if all(v is not None for v in est.values()) and sum(est.values()) > 0:
+        # auto: each patch's share of the budget in proportion to its estimated cost
+        shares = {n: budget * est[n] / sum(est.values()) for n, _ in nodes}
+    else:
+        shares = {n: budget / len(nodes) for n, _ in nodes}
+    model = HybridModel(mine, scenario, settings, [n for n, _ in nodes], dx=pdx, backend=backend,
+                        budget_s=shares, on_failure=detail.get("on_failure", "stop"),
+                        modes=dict(nodes), closure_cache=cache, record_frames=detail.get("render") is not None,
+                        **kw)
+    return model, {"chosen": chosen_d, "notes": notes}
+
+
 def _load_mine(spec: str):
     import mines
     from .info_cmd import load_noting_warnings
@@ -523,13 +601,30 @@ def _load_mine(spec: str):
               help="Output format (default: netcdf for a .nc path, csv otherwise).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar (there is none when stderr is not a terminal).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout.")
-@click.option("--patches", default="none", show_default=True, metavar="none",
-              help="SPH detail patches; only 'none' until the SPH coupling exists.")
-@click.option("--backend", default="cpu", show_default=True, metavar="cpu",
-              help="SPH backend; only 'cpu' until the SPH coupling exists.")
+@click.option("--patches", default="none", show_default=True, metavar="none|auto|NODE[:MODE],...",
+              help="SPH detail patches coupled into the network: none (the network alone), auto (where the "
+                   "scene needs them, within --detail-budget), or nodes, each online (default) or closure, "
+                   "e.g. --patches DV1300_1,L2_6:closure. See docs/hybrid.md.")
+@click.option("--detail-budget", "detail_budget", type=float, default=600.0, show_default=True, metavar="SECONDS",
+              help="Wall seconds of SPH all patches together may spend; an online patch that spends its share "
+                   "hands its node to the network.")
+@click.option("--detail-dx", "detail_dx", type=float, default=None, metavar="M",
+              help="Particle spacing of the patches in m (default 0.25).")
+@click.option("--coupling-interval", "coupling_interval", type=float, default=None, metavar="S",
+              help="Seconds between exchanges of patch and network (default 0.5).")
+@click.option("--on-patch-failure", "on_patch_failure", type=click.Choice(["stop", "network"]), default="stop",
+              show_default=True, help="A patch that fails: stop the run naming it, or let the network take its "
+                                      "node over (a warning in the summary and the file).")
+@click.option("--closure-cache", "closure_cache", default=None, metavar="DIR",
+              help="Where closure measurements are kept and reused (default ~/.cache/mineflood/closure; "
+                   "'none' keeps nothing).")
+@click.option("--render", "render_dir", default=None, metavar="DIR",
+              help="With patches: images of each patch's water at every report time while it runs.")
+@click.option("--backend", default="cpu", show_default=True, type=click.Choice(["cpu", "cuda"]),
+              help="SPH backend of the patches (the network always runs on the CPU).")
 def forecast(mine, duration, report, inrush_node, rate, decay, ramp, hydrograph_csv, stop, nodes, arrival_depth,
              impassable_depth, impassable_dv, dx, scheme, no_pumps, start, output, fmt, quiet, as_json, patches,
-             backend):
+             detail_budget, detail_dx, coupling_interval, on_patch_failure, closure_cache, render_dir, backend):
     """Forecast the flood in MINE after an inrush, write it and print a summary.
 
     MINE is a mine file (.toml), a SWMM model (.inp), 'demo' or another built-in mine
@@ -547,7 +642,9 @@ def forecast(mine, duration, report, inrush_node, rate, decay, ramp, hydrograph_
         with reported_errors(debug=debug):
             _forecast(ctx, mine, duration, report, inrush_node, rate, decay, ramp, hydrograph_csv, stop, nodes,
                       arrival_depth, impassable_depth, impassable_dv, dx, scheme, no_pumps, start, output, fmt,
-                      quiet, as_json, patches, backend)
+                      quiet, as_json, patches, backend,
+                      detail=dict(budget=detail_budget, dx=detail_dx, interval=coupling_interval,
+                                  on_failure=on_patch_failure, cache=closure_cache, render=render_dir))
     except KeyboardInterrupt:          # before the run started (loading, checking, building the model)
         click.echo("interrupted before the run started; no output written", err=True)
         ctx.exit(130)
@@ -555,14 +652,20 @@ def forecast(mine, duration, report, inrush_node, rate, decay, ramp, hydrograph_
 
 def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, hydrograph_csv, stop, nodes,
               arrival_depth, impassable_depth, impassable_dv, dx, scheme, no_pumps, start, output, fmt, quiet,
-              as_json, patches, backend):
+              as_json, patches, backend, detail=None):
     # 1. options that need no mine
-    if patches.strip().lower() != "none":
-        raise BadInput(f"--patches {patches}: SPH detail patches are not available yet (the SPH coupling does "
-                       f"not exist); leave the option out or give --patches none")
-    if backend.strip().lower() != "cpu":
-        raise BadInput(f"--backend {backend}: not available yet; until the SPH coupling exists the only backend is "
-                       f"cpu (the network solver runs on the CPU); leave the option out or give --backend cpu")
+    detail = detail or {}
+    _positive(detail.get("budget", 600.0), "--detail-budget", "seconds", "600")
+    if detail.get("dx") is not None:
+        _positive(detail["dx"], "--detail-dx", "metres", "0.25")
+    if detail.get("interval") is not None:
+        _positive(detail["interval"], "--coupling-interval", "seconds", "0.5")
+    render_dir = None
+    if detail.get("render") is not None:
+        if patches.strip().lower() == "none":
+            raise BadInput("--render DIR draws the SPH patches: give --patches auto or --patches NODE as well")
+        from .detail_cmd import check_output_dir
+        render_dir = check_output_dir(detail["render"])
     dur = _duration(duration, "--duration")
     rep = _duration(report, "--report") if report is not None else default_report_interval(dur)
     if rep > dur:
@@ -598,17 +701,19 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
         _node_check(mine, n, "--node", mine_spec)
     from floodnet.model import FloodModel, Scenario, Settings, SolverError
 
+    from .hybrid import CouplingError
+
     settings = Settings(advection=(scheme == "saint-venant"), **({"dx": float(dx)} if dx is not None else {}))
     scenario = Scenario(duration=dur, report_interval=rep, inrushes=inrushes, start_time=start_iso,
                         arrival_depth=float(arrival_depth), impassable_depth=float(impassable_depth),
                         impassable_depth_velocity=float(impassable_dv), pumps=not no_pumps)
-    model = FloodModel(mine, scenario, settings)
+    model, patch_notes = _build_model(mine, scenario, settings, patches, backend, detail, quiet)
 
     writer = None
     if out_path is not None:
         from .writers import CSVWriter, NetCDFWriter
 
-        meta = {**model.scenario_dict(), "patches": "none", "backend": "cpu", "source": mine.source}
+        meta = {**model.scenario_dict(), "patches": patches.strip(), "backend": backend, "source": mine.source}
         kw = dict(scheme=settings.scheme, scenario=meta, version=_version(), start_time=start_iso,
                   arrival_depth=arrival_depth, impassable_depth=impassable_depth,
                   impassable_depth_velocity=impassable_dv)
@@ -627,15 +732,27 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
         click.echo(f"{what} at t = {format_clock(model.time)} of {format_clock(dur)} (simulated), after "
                    f"{time.perf_counter() - wall0:.1f} s; no output written", err=True)
         ctx.exit(128 + signal.SIGTERM if isinstance(e, _Terminated) else 130)
+    except CouplingError as e:          # a SolverError of a patch: its own advice
+        progress.close()
+        raise RunFailed(f"{mine.source}: {e}. Nothing was written.") from e
     except SolverError as e:
         progress.close()
         raise RunFailed(f"{mine.source}: the solver failed: {e}. Nothing was written. Try a smaller --dx or "
                         f"--scheme local-inertial, and check the mine there with 'mineflood info'") from e
     finally:
         progress.close()
+    if render_dir is not None:
+        from .hybrid import render_patches
+        render_patches(model, render_dir)
 
     # 5. the summary
     d = forecast_summary(model, results, extra_nodes=nodes, output=out_path, fmt=fmt, warnings=warns)
+    if patch_notes is not None:
+        d["patches"] = {"asked": patches.strip(), "chosen": patch_notes["chosen"], "left_out": patch_notes["notes"],
+                        "runs": results.summary.extra.get("patches", []),
+                        "sph_wall_s": results.summary.extra.get("patch_wall_s", 0.0),
+                        "budget_s": detail.get("budget", 600.0)}
+        d["warnings"] = list(d["warnings"]) + list(results.summary.extra.get("warnings", []))
     if as_json:
         from .writers._common import jsonable
         click.echo(json.dumps(jsonable(d), indent=2))

@@ -391,6 +391,9 @@ class NetCDFWriter:
                 ds[name][k, :] = np.asarray(getattr(snap, spec["source"]), dtype=float)
             for name, spec in _VOLUMES.items():
                 ds[name][k] = float(getattr(snap, spec["source"]))
+            if self._mesh.interfaces:
+                ds["patch_interface_discharge"][k, :] = np.asarray(snap.interface_discharge, dtype=float)
+                ds["patch_interface_online"][k, :] = np.asarray(snap.interface_online, dtype=np.int8)
         except BaseException:
             self.abort()
             raise
@@ -457,6 +460,9 @@ class NetCDFWriter:
             var = ds.createVariable(name, "f8", (TIME_DIM,), chunksizes=(4096,))
             var.setncatts({k: v for k, v in spec.items() if k != "source"})
 
+        if mesh.interfaces:
+            self._define_patches(ds, mesh)
+
         # Metrics are defined now (so the layout is complete) and filled at close().
         metric = dict(units="s", _FillValue=FILL_DOUBLE)
         static("arrival_time", "f8", NODE_DIM, None,
@@ -494,6 +500,28 @@ class NetCDFWriter:
             "inrush_start": self.start_iso,
             "inrush_nodes": " ".join(self.inrush_nodes),
         })
+
+    def _define_patches(self, ds, mesh) -> None:
+        """The coupled SPH patches' interfaces: where each hands water to the network, and
+        the discharge across it over time (the patch's discharge split)."""
+        ni = len(mesh.interfaces)
+        ds.createDimension("patch_interface", ni)
+        for name, col, long in (("patch_interface_node", 0, "node the SPH patch covers"),
+                                ("patch_interface_roadway", 1, "roadway whose stub ends at the interface"),
+                                ("patch_interface_role", 2, "inflow (water from the network into the patch) "
+                                                            "or outflow (from the patch into the network)")):
+            v = ds.createVariable(name, str, ("patch_interface",))
+            v.long_name = long
+            for k, it in enumerate(mesh.interfaces):
+                v[k] = str(it[col])
+        v = ds.createVariable("patch_interface_discharge", "f8", (TIME_DIM, "patch_interface"), fill_value=False)
+        v.setncatts({"units": "m3 s-1", "long_name": "discharge from the SPH patch into the network across the "
+                     "interface, mean over the report interval ending at this time (negative: into the patch)"})
+        v = ds.createVariable("patch_interface_online", "i1", (TIME_DIM, "patch_interface"), fill_value=False)
+        v.setncatts({"long_name": "what computes the interface's node: 0 the network, 1 the SPH patch online, "
+                                  "2 the junction table measured by the patch (closure)",
+                     "flag_values": np.array([0, 1, 2], dtype=np.int8), "flag_meanings": "network sph_online "
+                                                                                        "junction_table"})
 
     def _write_summary(self, ds, summary) -> None:
         def masked(a):

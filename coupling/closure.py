@@ -1,0 +1,279 @@
+"""Closure coupling: an SPH patch run to a quasi-steady state, turned into junction
+coefficients the network uses for the rest of the forecast.
+
+For the inflow ``q`` reaching a node and the water levels beyond its stubs, a patch
+(``coupling.detail`` geometry, level outlets holding the network's downstream depths)
+runs from dry with a constant inflow until it is quasi-steady.  What it measured is a
+``ClosureEntry``: the share of the outflow each outflow roadway takes, the water the
+junction holds, the depths at the node and at the inflow stub.  Entries are cached on
+disk, keyed by the piece's geometry, the SPH settings and the conditions (inflow to two
+significant digits, downstream depths to 5 cm), and reused by later runs -- an
+ensemble measures a junction once.
+
+A ``JunctionTable`` holds a node's entries and answers for an inflow within the
+measured range (linear between entries, held within 30 % beyond the end ones); outside
+it, or when the downstream depths have moved, it says so and the caller measures again
+or, out of budget, uses the nearest entry and warns.
+
+The node then behaves as a reservoir with those coefficients (``Surrogate``): the
+water that reaches the inflow interface is taken in and leaves, split by the measured
+shares, into the outflow interface nodes, with the residence time the patch measured
+(its storage over its inflow), so a front crosses the junction in the time it took in
+SPH.  Every transfer is counted on both sides, like online.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time as _time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import detail
+
+#: quasi-steady: over two consecutive windows of this length (s) ...
+WINDOW_S = 5.0
+#: ... the outflow is within this fraction of the inflow ...
+STEADY_OUTFLOW = 0.05
+#: ... and no outflow share moved by more than this
+STEADY_SHARE = 0.02
+#: a measurement runs at least / at most this long (s, simulated)
+MIN_RUN_S = 10.0
+MAX_RUN_S = 90.0
+#: an entry holds for inflows within this fraction beyond the measured range ...
+Q_RANGE = 0.3
+#: ... and while each downstream depth stays within this (m) + Q_RANGE of the measured one
+DEPTH_SLACK_M = 0.1
+#: the inflow is smoothed over this time (s) before the table is read
+SMOOTH_S = 5.0
+
+
+def default_cache_dir() -> Path:
+    env = os.environ.get("MINEFLOOD_CACHE")
+    base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "mineflood"
+    return base / "closure"
+
+
+@dataclass
+class ClosureEntry:
+    q_in: float                      # m^3/s entering the junction
+    shares: dict                     # outflow roadway -> share of the outflow
+    stored_m3: float                 # water the patch holds at the quasi-steady state
+    node_depth_m: float
+    inflow_depth_m: float            # at the inflow stub's probe
+    downstream_depth_m: dict         # outflow roadway -> depth held beyond its outlet
+    steady: bool
+    sim_time_s: float
+    wall_s: float
+    dx_m: float
+    scheme: str
+    key: str = ""
+    cached: bool = False
+
+    def covers(self, q: float, downstream: dict) -> bool:
+        for r, d in downstream.items():
+            d = d[0] if isinstance(d, (tuple, list)) else d
+            d0 = self.downstream_depth_m.get(r, 0.0)
+            if abs(d - d0) > DEPTH_SLACK_M + Q_RANGE * d0:
+                return False
+        return True
+
+
+def piece_key(piece, dx: float, scheme: str) -> dict:
+    """What a measurement depends on, apart from the conditions."""
+    return {"stubs": [{"roadway": s.roadway, "role": s.role, "direction": [round(c, 6) for c in s.direction],
+                       "slope": round(s.slope, 6), "length": round(s.length, 4), "floor_offset": round(s.floor_offset, 4),
+                       "width": s.width, "wall_height": s.wall_height, "arched": s.arched} for s in piece.stubs],
+            "inflow_at": piece.inflow_at, "dx": dx, "scheme": scheme, "version": 1}
+
+
+def entry_key(piece, dx, scheme, q, downstream) -> str:
+    cond = {"q": float(f"{q:.2g}"), "down": {r: [round(d / 0.05) * 0.05, round(u / 0.05) * 0.05]
+                                             for r, (d, u) in sorted(downstream.items())}}
+    text = json.dumps({"piece": piece_key(piece, dx, scheme), "cond": cond}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+class ClosureCache:
+    """Entries as JSON files, one per key (written atomically)."""
+
+    def __init__(self, folder: Path | None):
+        self.folder = Path(folder) if folder is not None else None
+
+    def get(self, key: str) -> ClosureEntry | None:
+        if self.folder is None:
+            return None
+        f = self.folder / f"{key}.json"
+        if not f.exists():
+            return None
+        try:
+            d = json.loads(f.read_text())
+            return ClosureEntry(**{**d, "cached": True})
+        except (ValueError, TypeError):
+            return None          # a damaged or foreign file: measure again
+
+    def put(self, e: ClosureEntry) -> None:
+        if self.folder is None:
+            return
+        self.folder.mkdir(parents=True, exist_ok=True)
+        tmp = self.folder / f".{e.key}.{os.getpid()}.tmp"
+        tmp.write_text(json.dumps({k: v for k, v in asdict(e).items() if k != "cached"}, indent=1))
+        os.replace(tmp, self.folder / f"{e.key}.json")
+
+
+def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stable", backend: str = "cpu",
+            cache: ClosureCache | None = None) -> ClosureEntry:
+    """Run ``piece`` from dry at a constant inflow ``q`` (m^3/s) with the water beyond
+    each outflow stub held at ``downstream`` (roadway -> (depth m, speed m/s away from
+    the node)) until it is quasi-steady."""
+    from mines.pieces import Piece
+    from sph import schemes
+
+    key = entry_key(piece, dx, scheme, q, downstream)
+    if cache is not None:
+        hit = cache.get(key)
+        if hit is not None:
+            return hit
+    pc = Piece(**{**piece.__dict__, "inflow_m3s": float(f"{q:.2g}")})
+    sch = schemes.get(scheme)
+    lay = detail.layout(pc, dx, sch, outlets="level")
+    lay.start_fluid = np.zeros((0, 3))
+    sim = detail.build_simulation(lay, sch, backend)
+    outlets = {a.name: a for a in lay.absorbers if hasattr(a, "set_downstream")}
+    for r, (d, u) in downstream.items():
+        outlets[r].set_downstream(d, u)
+    means = detail.ProbeMeans(detail.probe_sections(lay, sch.rc_over_dx * dx))
+    names = [s.roadway for s in pc.outflow_stubs]
+    w0 = _time.perf_counter()
+    t, prev, hist = 0.0, None, []
+    totals = {r: 0.0 for r in names}
+    steady = False
+    probe_sum, node_sum, vol_sum, n_avg = None, 0.0, 0.0, 0
+    q_real = lay.emitter.discharge
+    while t < MAX_RUN_S - 1e-9:
+        t = min(t + WINDOW_S, MAX_RUN_S)
+        before = {r: outlets[r].mass_total for r in names}
+        sim.run(t, observers=[means])
+        out = np.array([(outlets[r].mass_total - before[r]) / detail.RHO0 / WINDOW_S for r in names])
+        vals = means.take()
+        hist.append(out)
+        if t >= MIN_RUN_S and prev is not None:
+            tot = out.sum()
+            share = out / tot if tot > 0 else out
+            pshare = prev / prev.sum() if prev.sum() > 0 else prev
+            if abs(tot / q_real - 1.0) < STEADY_OUTFLOW and np.max(np.abs(share - pshare)) < STEADY_SHARE:
+                steady = True
+        prev = out
+        if steady:
+            break
+    last = hist[-1] + (hist[-2] if len(hist) > 1 else 0.0)
+    shares = last / last.sum() if last.sum() > 0 else np.full(len(names), 1.0 / max(len(names), 1))
+    fl = sim.fluid()
+    k_in = [s.roadway for s in pc.stubs].index(pc.inflow_stub.roadway) if pc.inflow_stub is not None else None
+    r_node = 0.5 * min(s.width for s in pc.stubs)
+    near = np.hypot(fl["pos"][:, 0], fl["pos"][:, 1]) < r_node
+    node_depth = float((fl["m"][near] / fl["rho"][near]).sum() / (math.pi * r_node ** 2))
+    e = ClosureEntry(q_in=q_real, shares={r: float(x) for r, x in zip(names, shares)},
+                     stored_m3=float(fl["m"].sum() / detail.RHO0), node_depth_m=node_depth,
+                     inflow_depth_m=float(vals[2 * k_in]) if k_in is not None else node_depth,
+                     downstream_depth_m={r: d for r, (d, _) in downstream.items()}, steady=steady, sim_time_s=sim.t,
+                     wall_s=_time.perf_counter() - w0, dx_m=dx, scheme=scheme, key=key)
+    if cache is not None:
+        cache.put(e)
+    return e
+
+
+@dataclass
+class JunctionTable:
+    entries: list = field(default_factory=list)
+
+    def add(self, e: ClosureEntry):
+        self.entries.append(e)
+        self.entries.sort(key=lambda x: x.q_in)
+
+    def covers(self, q: float, downstream: dict) -> bool:
+        ok = [e for e in self.entries if e.covers(q, downstream)]
+        if not ok:
+            return False
+        return (1 - Q_RANGE) * ok[0].q_in <= q <= (1 + Q_RANGE) * ok[-1].q_in
+
+    def lookup(self, q: float, downstream: dict | None = None):
+        """(shares, stored m^3, node depth m, inflow depth m) at inflow ``q``: linear between
+        the entries around it, the end entry's shares beyond them, storage and depths
+        scaled as q^(2/3) (critical flow) towards zero."""
+        es = [e for e in self.entries if downstream is None or e.covers(q, downstream)] or self.entries
+        qs = np.array([e.q_in for e in es])
+        if len(es) == 1 or q <= qs[0] or q >= qs[-1]:
+            e = es[0] if q <= qs[0] else es[-1]
+            f = (max(q, 0.0) / e.q_in) ** (2.0 / 3.0)
+            return dict(e.shares), e.stored_m3 * f, e.node_depth_m * f, e.inflow_depth_m * f
+        k = int(np.searchsorted(qs, q)) - 1
+        a, b = es[k], es[k + 1]
+        w = (q - a.q_in) / (b.q_in - a.q_in)
+        lerp = lambda x, y: (1 - w) * x + w * y
+        sh = {r: lerp(a.shares[r], b.shares[r]) for r in a.shares}
+        return sh, lerp(a.stored_m3, b.stored_m3), lerp(a.node_depth_m, b.node_depth_m), \
+            lerp(a.inflow_depth_m, b.inflow_depth_m)
+
+
+@dataclass
+class Surrogate:
+    """A node run by its junction table: a reservoir that takes in what reaches it and
+    lets it out, split by the measured shares, at the rate that holds the measured
+    storage for the current inflow."""
+
+    table: JunctionTable
+    stored_m3: float = 0.0
+    q_smooth: float = 0.0
+
+    def step(self, inflow_m3: float, dt: float, downstream: dict | None = None) -> dict:
+        """Take ``inflow_m3`` over ``dt``; returns the volume (m^3) released into each
+        outflow roadway over the same interval."""
+        a = dt / (SMOOTH_S + dt)
+        self.q_smooth += a * (inflow_m3 / dt - self.q_smooth)
+        self.stored_m3 += inflow_m3
+        shares, keep, _, _ = self.table.lookup(self.q_smooth, downstream)
+        # a reservoir whose residence time is the measured one, V(q)/q: at the measured
+        # state it holds V and passes q on; a front arriving (q still small) is held
+        # back as long as the water takes to cross the junction, up to 3x the residence
+        # time of the smallest measured inflow (water left when the inflow stops drains)
+        e0 = self.table.entries[0]
+        t_max = 3.0 * e0.stored_m3 / e0.q_in if e0.q_in > 0 else 0.0
+        t_res = min(keep / self.q_smooth, t_max) if self.q_smooth > 0 else t_max
+        release = self.stored_m3 * min(dt / t_res, 1.0) if t_res > 0 else self.stored_m3
+        release = max(release, 0.0)
+        names = list(shares)
+        out = {r: shares[r] * release for r in names}
+        # the shares sum to one up to rounding: the last roadway takes the remainder, so
+        # exactly `release` leaves
+        if names:
+            out[names[-1]] = release - math.fsum(out[r] for r in names[:-1])
+        self.stored_m3 -= math.fsum(out.values())
+        return out
+
+
+def design_downstream(mine, piece, q: float) -> dict:
+    """The water expected beyond each outflow stub when ``q`` flows through the junction:
+    an equal share at the roadway's Manning normal depth (critical depth on a level or
+    adverse floor), as (depth m, speed m/s) per roadway -- the first measurement's
+    conditions, before the network has any water there."""
+    from floodnet.geometry import face_area_radius, normal_depth
+    from floodnet.kernels import critical_depth
+
+    outs = piece.outflow_stubs
+    roads = {r.id: r for r in mine.roadways}
+    res = {}
+    for st in outs:
+        r = roads[st.roadway]
+        code, w, h, top = r.section.params
+        qr = q / len(outs)
+        y = normal_depth(code, w, h, top, r.manning_n, -st.slope, qr)
+        if y is None:
+            y = float(critical_depth(code, w, h, top, qr))
+        a = face_area_radius(code, w, h, top, y)[0]
+        res[st.roadway] = (float(y), qr / a if a > 0 else 0.0)
+    return res

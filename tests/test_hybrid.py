@@ -1,0 +1,284 @@
+"""The hybrid 1D-3D model: an online SPH patch coupled into the network.
+
+Specifications: every crossing is counted once by each side and the counts agree;
+the hybrid conserves water; a patch that closes hands all its water to the network;
+a level outlet holds the downstream water (backwater); a failing patch stops the run
+naming it and the time, or -- when asked -- leaves its node to the network.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from floodnet.model import Scenario, Settings
+from mines import CrossSection, Hydrograph, Inrush, Mine, MineError, Node, Roadway
+from sph import geometry as geo
+from sph import schemes
+from sph.open_boundaries import LevelOutlet
+from sph.particles import FLUID
+from sph.simulation import Domain, Simulation
+
+RECT = CrossSection("rectangle", 3.6, 3.0)
+DX = 0.25   # the coarsest spacing a 3.6 m heading allows with a 2-row inflow face: cheap
+
+
+def heading(with_shaft=False) -> Mine:
+    """An inrush at the dead end of a level heading, 20 m to a free outlet."""
+    m = Mine(name="heading")
+    m.nodes = [Node("IN", 0, 0, 0.0), Node("END", 20, 0, -0.04, "outlet", outlet="free")]
+    m.roadways = [Roadway("H", "IN", "END", RECT)]
+    if with_shaft:
+        m.nodes.append(Node("TOP", 0, 0, 40.0, "shaft_top"))
+        m.roadways.append(Roadway("S", "IN", "TOP", CrossSection("circle", 4.0, 4.0)))
+    m.inrushes = [Inrush("IN", Hydrograph("constant", rate=1.0))]
+    return m
+
+
+def hybrid(mine, t_end, **kw):
+    from coupling.hybrid import HybridModel
+    h = HybridModel(mine, Scenario(duration=60.0, report_interval=10.0), Settings(), ["IN"], dx=DX, **kw)
+    h.advance_to(t_end)
+    return h
+
+
+@pytest.fixture(scope="module")
+def run10():
+    return hybrid(heading(), 10.0)
+
+
+def test_each_crossing_is_counted_once_by_each_side_and_the_counts_agree(run10):
+    h = run10
+    (itf,) = h.patches[0].interfaces
+    # water left the patch through its outlet within 10 s (7 m of stub at ~1 m/s)
+    assert itf.role == "outflow" and itf.sph_m3 > 0.5
+    # the network received exactly what the patch removed: the same numbers, added in
+    # the same order on both sides, so only rounding of the rate x interval products
+    assert abs(itf.mismatch_m3) <= 1e-12 * h.inflow_volume
+
+
+def test_hybrid_water_balance_closes_to_rounding(run10):
+    h = run10
+    # 10 m^3 came in through the patch's emitter (1 m^3/s for 10 s, exactly)
+    assert h.inflow_volume == pytest.approx(10.0, rel=1e-12)
+    # inflow - outflow - storage change (network + patch + inrush water owed to the
+    # emitter): every term is a sum of the same particle masses and network volumes
+    assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
+
+
+def test_closing_a_patch_hands_all_its_water_to_the_network():
+    h = hybrid(heading(), 8.0)
+    p = h.patches[0]
+    before = h.storage_volume()
+    in_patch = p.water_m3
+    assert in_patch > 1.0
+    h.close_patch(p, "test", h.time)
+    # the same water, now in the network's volumes (the node and the interface node)
+    assert h.storage_volume() == pytest.approx(before, rel=1e-12)
+    assert not p.online and p.water_m3 == 0.0
+    # the network carries on alone: the stub reopens, the inrush flows into the node
+    h.advance_to(60.0)
+    assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
+    assert h.inflow_volume == pytest.approx(60.0, rel=1e-9)
+    snap = h.snapshot()
+    assert snap.node_depth[0] > 0.05 and np.isfinite(snap.node_depth).all()
+
+
+def test_report_is_on_the_mines_own_mesh(run10):
+    h = run10
+    mesh = h.mesh()
+    assert mesh.node_id == ["IN", "END"] and mesh.edge_id == ["H"]
+    assert mesh.edge_length[0] == pytest.approx(20.0, abs=1e-3)     # the roadway whole, not cut
+    snap = h.snapshot()
+    assert len(snap.node_depth) == 2 and len(snap.edge_depth) == 1
+    # the patch reports the node's depth: the heading face is flooded after 10 s
+    assert snap.node_depth[0] > 0.05
+    assert snap.flooded_volume == pytest.approx(h.storage_volume(), rel=1e-12)
+
+
+def test_a_failing_patch_stops_the_run_naming_it_and_the_time(monkeypatch):
+    from coupling.hybrid import CouplingError, HybridModel
+    from sph.simulation import SimulationUnstable
+
+    h = HybridModel(heading(), Scenario(duration=20.0), Settings(), ["IN"], dx=DX)
+    sim = h.patches[0].sim
+
+    def boom(t_end, observers=()):
+        if t_end > 2.0 and sim.t < 2.4:
+            raise SimulationUnstable("particle 7 left the domain", t=t_end)
+        return Simulation.run(sim, t_end, observers)
+
+    monkeypatch.setattr(sim, "run", boom)
+    with pytest.raises(CouplingError, match=r"patch at 'IN' failed at t = 2\.\d+ s"):
+        h.advance_to(5.0)
+
+
+def test_a_failing_patch_can_leave_its_node_to_the_network(monkeypatch):
+    from coupling.hybrid import HybridModel
+    from sph.simulation import SimulationUnstable
+
+    h = HybridModel(heading(), Scenario(duration=20.0), Settings(), ["IN"], dx=DX, on_failure="network")
+    sim = h.patches[0].sim
+
+    def boom(t_end, observers=()):
+        if t_end > 3.0:
+            # half the interval runs (water crosses the outlet meanwhile), then it fails
+            Simulation.run(sim, t_end - 0.25, observers)
+            raise SimulationUnstable("particle 7 left the domain", t=t_end)
+        return Simulation.run(sim, t_end, observers)
+
+    monkeypatch.setattr(sim, "run", boom)
+    h.advance_to(20.0)
+    p = h.patches[0]
+    assert not p.online and "failed" in p.closed_why
+    assert any("patch at 'IN' failed" in w for w in h.warnings)
+    assert "patch at 'IN' failed" in " ".join(h.summary().extra["warnings"])
+    # the water that was in the patch is in the network, and the balance still closes
+    assert h.inflow_volume == pytest.approx(20.0, rel=1e-9)
+    assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
+
+
+def test_a_patch_needs_floor_bound_roadways_and_no_neighbour_patch():
+    from coupling.hybrid import HybridModel
+    with pytest.raises(MineError, match="shaft"):
+        HybridModel(heading(with_shaft=True), Scenario(duration=10.0), Settings(), ["IN"], dx=DX)
+    with pytest.raises(MineError, match="not in mine"):
+        HybridModel(heading(), Scenario(duration=10.0), Settings(), ["NOWHERE"], dx=DX)
+
+
+# ---------------------------------------------------------------------- level outlet
+def lake(level, t_end=0.5):
+    """2D: still water 0.1 m deep over a floor that runs on past an outlet plane at
+    x = 0.6 m; a wall at x = 0.  The water beyond the plane (to 0.8 m) stands for the
+    downstream water the outlet holds."""
+    s = schemes.stable()
+    dx = 0.02
+    nl = geo.n_layers(s, dx)
+    floor = geo.lattice((-nl * dx, 0, -nl * dx), (1.2, 0, 0), dx, 2)
+    wall = geo.lattice((-nl * dx, 0, 0), (0.0, 0, 0.3), dx, 2)
+    fluid = geo.fluid_block((0, 0, 0), (0.8, 0, 0.1), dx, 2)
+    parts = geo.build_particles(fluid, np.vstack([floor, wall]), s, dx, 2, 1000.0, s.c0_factor * 2.0, 9.81,
+                                surface_z=0.1)
+    out = LevelOutlet((0.6, 0, 0), (1, 0, 0), (0, 0, 1), zone=0.3, interval=0.05)
+    out.set_downstream(level, 0.0)
+    sim = Simulation(parts, s, Domain((-0.3, 0, -0.2), (1.3, 0, 0.6)), 2, dx, u_max=2.0, absorbers=[out])
+    m0 = parts.m[parts.kind == FLUID].sum()
+    sim.run(t_end)
+    return sim, out, m0
+
+
+def test_a_level_outlet_at_the_lakes_own_level_keeps_the_lake_at_rest():
+    sim, out, m0 = lake(level=0.1)
+    pa = sim.particles
+    fl = pa.kind == FLUID
+    # the downstream water holds the lake: a rim of particles above 0.1 m (the top layer
+    # sits at 0.09 m, settling lifts a few) may spill, nothing else leaves
+    assert out.mass_total <= 0.02 * m0
+    # still water: no flow towards the outlet beyond the settling of a fresh lattice
+    # (free outflow reaches ~sqrt(g h) ~ 1 m/s within 0.1 s)
+    assert np.abs(pa.vel[fl, 0]).max() < 0.15
+    # and what is there is all accounted for
+    assert pa.m[fl].sum() + out.mass_total == pytest.approx(m0, rel=1e-12)
+
+
+def test_a_level_outlet_with_no_water_downstream_is_a_free_outfall():
+    sim, out, m0 = lake(level=0.0)
+    # the lake runs out over the brink: in 0.5 s a dam-break front (~1 m/s) empties the
+    # 0.2 m beyond the plane and draws down the lake behind it
+    assert out.mass_total >= 0.3 * m0
+
+
+# ---------------------------------------------------------------------- closure
+def entry(q, shares, stored, down=None):
+    from coupling.closure import ClosureEntry
+    return ClosureEntry(q_in=q, shares=shares, stored_m3=stored, node_depth_m=0.2, inflow_depth_m=0.3,
+                        downstream_depth_m=down or {}, steady=True, sim_time_s=20.0, wall_s=1.0, dx_m=0.25,
+                        scheme="stable")
+
+
+def test_a_junction_table_interpolates_between_measurements_and_knows_its_range():
+    from coupling.closure import JunctionTable
+    t = JunctionTable()
+    t.add(entry(2.0, {"A": 0.7, "B": 0.3}, 20.0, {"A": 0.1}))
+    t.add(entry(1.0, {"A": 0.6, "B": 0.4}, 12.0, {"A": 0.1}))
+    shares, stored, _, _ = t.lookup(1.5)
+    assert shares == pytest.approx({"A": 0.65, "B": 0.35}, abs=1e-12)
+    assert stored == pytest.approx(16.0, abs=1e-12)
+    # held within 30 % beyond the measured inflows, and only near the measured downstream depths
+    assert t.covers(0.75, {"A": 0.1}) and t.covers(2.5, {"A": 0.1})
+    assert not t.covers(0.6, {"A": 0.1}) and not t.covers(2.7, {"A": 0.1})
+    assert not t.covers(1.5, {"A": 0.5})
+    # below the smallest measurement the storage falls as q^(2/3) (critical depth) to zero
+    _, s_half, _, _ = t.lookup(0.5)
+    assert s_half == pytest.approx(12.0 * 0.5 ** (2 / 3), rel=1e-12)
+    assert t.lookup(0.0)[1] == 0.0
+
+
+def test_a_surrogate_holds_its_measured_storage_and_splits_by_the_measured_shares():
+    from coupling.closure import JunctionTable, Surrogate
+    t = JunctionTable()
+    t.add(entry(1.0, {"A": 0.6, "B": 0.4}, 10.0))
+    # at the measured state (10 m^3 held at 1 m^3/s: 10 s residence) 1 m^3 in over 1 s
+    # sends 1 m^3 out, split 0.6 / 0.4, and leaves the storage where it was
+    sg = Surrogate(t, stored_m3=9.0, q_smooth=1.0)
+    out = sg.step(1.0, 1.0)
+    assert out["A"] == pytest.approx(0.6, rel=1e-12) and out["B"] == pytest.approx(0.4, rel=1e-12)
+    # what went in is what came out or is held, exactly
+    assert 9.0 + 1.0 == sg.stored_m3 + out["A"] + out["B"]
+    # a front: little has arrived (q_smooth small), so it is held for longer than 10 s
+    front = Surrogate(t, stored_m3=0.0, q_smooth=0.0)
+    out = front.step(0.2, 1.0)
+    assert 0.0 < sum(out.values()) < 0.2 / 10.0
+
+
+@pytest.fixture(scope="module")
+def closure_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("closure")
+
+
+def test_a_closure_patch_conserves_water_and_reuses_its_measurement(closure_cache):
+    from coupling.hybrid import HybridModel
+
+    def run():
+        h = HybridModel(heading(), Scenario(duration=40.0), Settings(), ["IN"], dx=DX, modes={"IN": "closure"},
+                        closure_cache=closure_cache)
+        h.advance_to(40.0)
+        return h
+
+    h = run()
+    p = h.patches[0]
+    (e,) = p.measurements
+    # measured at the inrush's 1 m^3/s (the emitter's face rounds it to whole particles)
+    assert e.q_in == pytest.approx(1.0, rel=0.05) and not e.cached and e.wall_s > 0
+    # one outflow roadway takes everything; the junction holds water
+    assert e.shares == {"H": pytest.approx(1.0, abs=1e-12)} and e.stored_m3 > 1.0
+    (itf,) = p.interfaces
+    assert abs(itf.mismatch_m3) <= 1e-12 * h.inflow_volume
+    assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
+    # the same junction again: from the cache, no SPH, the same forecast to the bit
+    h2 = run()
+    (e2,) = h2.patches[0].measurements
+    assert e2.cached and h2.patches[0].wall_s == 0.0
+    np.testing.assert_array_equal(h2.snapshot().node_depth, h.snapshot().node_depth)
+
+
+# ---------------------------------------------------------------------- cutting a roadway
+def test_cutting_a_roadway_keeps_its_floor_its_length_and_its_losses():
+    from mines.edit import cut_roadway
+    m = Mine(name="cut")
+    m.nodes = [Node("A", 0, 0, 0.0), Node("B", 30, 40, -5.0)]            # 50 m in plan, falling 5 m
+    m.roadways = [Roadway("R", "A", "B", RECT, length=60.0, entry_loss=0.5, exit_loss=1.0, offset_to=1.0)]
+    c = cut_roadway(m, "R", "B", 10.0)                                    # 10 m (plan) from B
+    cut = c.node("B~R")
+    # on the roadway's floor, 10/50 of the way from B's end (its invert is 1 m above B's floor)
+    assert (cut.x, cut.y) == pytest.approx((24.0, 32.0)) and cut.z == pytest.approx(-4.0 + 0.2 * 4.0)
+    rest, stub = c.roadways
+    assert (rest.id, rest.from_node, rest.to_node) == ("R", "A", "B~R")
+    assert (stub.id, stub.from_node, stub.to_node) == ("R~stub", "B~R", "B")
+    # the given length is shared in proportion; each end keeps its own loss and offset
+    assert rest.length + stub.length == pytest.approx(60.0) and stub.length == pytest.approx(12.0)
+    assert (rest.entry_loss, rest.exit_loss, stub.entry_loss, stub.exit_loss) == (0.5, 0.0, 0.0, 1.0)
+    assert (stub.offset_from, stub.offset_to) == (0.0, 1.0)
+    # the mine given is left alone
+    assert [r.id for r in m.roadways] == ["R"] and len(m.nodes) == 2
+    with pytest.raises(MineError, match="at least 1 m"):
+        cut_roadway(m, "R", "A", 49.5)
