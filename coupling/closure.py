@@ -126,10 +126,11 @@ class ClosureCache:
 
 
 def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stable", backend: str = "cpu",
-            cache: ClosureCache | None = None) -> ClosureEntry:
+            cache: ClosureCache | None = None, wall_limit_s: float | None = None) -> ClosureEntry:
     """Run ``piece`` from dry at a constant inflow ``q`` (m^3/s) with the water beyond
     each outflow stub held at ``downstream`` (roadway -> (depth m, speed m/s away from
-    the node)) until it is quasi-steady."""
+    the node)) until it is quasi-steady -- or, past ``wall_limit_s`` wall seconds, at the
+    end of the window then running (``steady`` False: the caller warns)."""
     from mines.pieces import Piece
     from sph import schemes
 
@@ -168,7 +169,7 @@ def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stab
             if abs(tot / q_real - 1.0) < STEADY_OUTFLOW and np.max(np.abs(share - pshare)) < STEADY_SHARE:
                 steady = True
         prev = out
-        if steady:
+        if steady or (wall_limit_s is not None and _time.perf_counter() - w0 > wall_limit_s and len(hist) > 1):
             break
     last = hist[-1] + (hist[-2] if len(hist) > 1 else 0.0)
     shares = last / last.sum() if last.sum() > 0 else np.full(len(names), 1.0 / max(len(names), 1))

@@ -421,7 +421,9 @@ def _format_patches(pd: dict) -> list[str]:
             if r.get("closed_at_s") is not None:
                 what.append(f"handed to the network at {format_clock(r['closed_at_s'])} ({r['closed_because']})")
             worst = max((abs(i["mismatch_m3"]) for i in r.get("interfaces", [])), default=0.0)
-            what.append(f"{r['wall_s']:.0f} s of SPH; interface counts agree to {worst:.1g} m3")
+            crossed = sum(abs(i["crossed_sph_m3"]) for i in r.get("interfaces", []))
+            what.append(f"{r['wall_s']:.0f} s of SPH; the two sides' counts of the {crossed:.4g} m3 that crossed "
+                        f"agree to {worst:.1g} m3")
             out += [f"        {w}" for w in what]
     for n in pd["left_out"]:
         out.append(f"    - {n}")

@@ -26,10 +26,14 @@ So every crossing is counted once by each side: the SPH by the particles' mass (
 as m^3 at rho0), the network by its per-node exchange counters (``FloodModel.
 node_inflow``), and the two agree to rounding (``Interface.mismatch_m3``).
 
-A patch closes when its wall-time budget is spent or when asked (``close_patch``),
-or -- if ``on_failure="network"`` -- when it fails: its water goes into the network
-volumes it lies in (the node and the interface nodes, by where each particle is), the
-stub roadways reopen, and the network carries on alone there.
+An online patch that becomes quasi-steady turns its own state into a closure
+measurement and goes on as a junction table (``coupling.closure``); a closure patch
+does that from the start, with a measurement of its own.  A patch closes when its
+wall-time budget is spent or when asked (``close_patch``), or -- if
+``on_failure="network"`` -- when it fails: its water goes into the network volumes it
+lies in (the node and the interface nodes, by where each particle is), the stub
+roadways reopen, and the network carries on alone there.  docs/hybrid.md has the
+measurements.
 """
 from __future__ import annotations
 
@@ -40,7 +44,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from floodnet.model import FloodModel, Scenario, Settings, SolverError
-from floodnet.network import FIXED
 from floodnet.report import Snapshot, Summary
 from mines import Mine
 from mines.edit import cut_node_id, cut_roadway, stub_roadway_id
@@ -117,7 +120,6 @@ class Patch:
     carry_m3: float = 0.0        # inrush water owed to the emitter, not yet injected
     inrush_m3: float = 0.0       # inrush volume that has reached the patch
     back_m3: float = 0.0         # water that backed up over the emitter (returned)
-    initial_m3: float = 0.0
     wall_s: float = 0.0
     steps: int = 0
     node_depth: float = 0.0      # m, latest mean depth at the node
@@ -139,7 +141,8 @@ class Patch:
         d = {"node": self.node, "kind": self.piece.kind, "mode": self.mode, "quasi_steady_at_s": self.switched_at,
                 "dx_m": self.dx, "online": self.online, "closed_at_s": self.closed_at,
                 "closed_because": self.closed_why, "wall_s": self.wall_s, "sph_steps": self.steps,
-                "particles_peak": self.peak_particles,
+                "particles_peak": self.peak_particles, "inrush_received_m3": self.inrush_m3,
+                "backed_over_emitter_m3": self.back_m3, "handed_to_node_m3": self.handed_m3,
                 "interfaces": [{"roadway": i.roadway, "role": i.role, "node": i.net_node,
                                 "crossed_sph_m3": i.sph_m3, "crossed_network_m3": i.net_m3,
                                 "mismatch_m3": i.mismatch_m3} for i in self.interfaces]}
@@ -280,7 +283,6 @@ class HybridModel:
             lay.emitter.set_speed(0.0)
             means = detail.ProbeMeans(detail.probe_sections(lay, self._scheme.rc_over_dx * dx))
             p = Patch(pc.node, pc, lay, sim, means, itf, h, _budget_of(budget_s, pc.node), dx=self.dx)
-            p.initial_m3 = 0.0
             self.patches.append(p)
         self.time = 0.0
         self._haz = _NodeHazards(self.n_nodes, self.scenario)
@@ -611,21 +613,23 @@ class HybridModel:
         """A closure measurement at inflow q, within the budget; False when out of it.
         ``design``: with the water beyond the stubs as expected at that inflow
         (``closure.design_downstream``) rather than as the network has it now."""
-        from .closure import design_downstream, measure
+        from .closure import MAX_RUN_S, design_downstream, measure
         if p.budget_s is not None and p.wall_s >= p.budget_s:
             return False
         from sph.simulation import SimulationUnstable
         down = design_downstream(self.mine, p.piece, q) if design else self._downstream(p)
         try:
-            e = measure(p.piece, q, down, dx=self.dx, scheme=self._scheme_name,
-                        backend=self._backend, cache=self._cache)
+            e = measure(p.piece, q, down, dx=self.dx, scheme=self._scheme_name, backend=self._backend,
+                        cache=self._cache,
+                        wall_limit_s=None if p.budget_s is None else max(p.budget_s - p.wall_s, 0.0))
         except (SimulationUnstable, FloatingPointError, ValueError) as err:
             raise _PatchFailed(err, {}) from err
         if not e.cached:
             p.wall_s += e.wall_s
         if not e.steady:
             self.warnings.append(f"closure patch at {p.node!r}: not quasi-steady after {e.sim_time_s:.0f} s at "
-                                 f"{e.q_in:.3g} m3/s; its last {2 * 5:.0f} s are used")
+                                 f"{e.q_in:.3g} m3/s (its budget or {MAX_RUN_S:.0f} s ran out); its last 10 s "
+                                 f"are used")
         p.measurements.append(e)
         p.table.add(e)
         return True

@@ -282,3 +282,22 @@ def test_cutting_a_roadway_keeps_its_floor_its_length_and_its_losses():
     assert [r.id for r in m.roadways] == ["R"] and len(m.nodes) == 2
     with pytest.raises(MineError, match="at least 1 m"):
         cut_roadway(m, "R", "A", 49.5)
+
+
+# ---------------------------------------------------------------------- --patches auto
+def test_auto_places_the_inrush_patch_first_and_keeps_to_the_budget():
+    import mines
+    from coupling.patches import choose
+    m = mines.load("demo")
+    chosen, notes = choose(m, Scenario(duration=2 * 3600.0), Settings(), budget_s=300.0, dx=DX)
+    # the jet at the inrush face first, online; junctions as closure patches
+    assert chosen[0].node == "DH1300E3_1" and chosen[0].mode == "online"
+    assert all(c.mode == "closure" for c in chosen[1:])
+    assert sum(c.estimated_wall_s for c in chosen) <= 300.0
+    # every candidate left out is named with its reason
+    assert any("exceed the --detail-budget" in n for n in notes) or len(chosen) > 1
+    assert all(": no patch (" in n or n.startswith("no node") for n in notes)
+    # no two patches share a roadway
+    ends = {(r.from_node, r.to_node) for r in m.roadways}
+    names = [c.node for c in chosen]
+    assert not any((a, b) in ends or (b, a) in ends for a in names for b in names if a != b)

@@ -62,8 +62,25 @@ def _cases():
         sim.particles = pa
         return sim
 
+    def level_outlet():
+        """A lake running past a LevelOutlet held below its surface: in the first steps
+        the water above the level spills (removed) and the water below it beyond the
+        plane is set moving at the downstream speed (converted)."""
+        from sph import geometry as geo
+        from sph.open_boundaries import LevelOutlet
+        from sph.simulation import Domain, Simulation
+        s, dx = schemes.stable(), 0.02
+        nl = geo.n_layers(s, dx)
+        walls = np.vstack([geo.lattice((-nl * dx, 0, -nl * dx), (1.2, 0, 0), dx, 2),
+                           geo.lattice((-nl * dx, 0, 0), (0.0, 0, 0.3), dx, 2)])
+        fluid = geo.fluid_block((0, 0, 0), (0.8, 0, 0.1), dx, 2)
+        parts = geo.build_particles(fluid, walls, s, dx, 2, 1000.0, s.c0_factor * 2.0, 9.81, surface_z=0.1)
+        out = LevelOutlet((0.6, 0, 0), (1, 0, 0), (0, 0, 1), zone=0.3, interval=0.05)
+        out.set_downstream(0.06, 0.3)
+        return Simulation(parts, s, Domain((-0.3, 0, -0.2), (1.3, 0, 0.6)), 2, dx, u_max=2.0, absorbers=[out])
+
     return {"stable_2d": dam("stable"), "paper_2d": dam("paper"), "paper_3d": tank_3d,
-            "open_boundaries_2d": inflow}
+            "open_boundaries_2d": inflow, "level_outlet_2d": level_outlet}
 
 
 def _gpu_check():
@@ -159,7 +176,7 @@ def report(tmp_path_factory):
     return r
 
 
-CASES = ("stable_2d", "paper_2d", "paper_3d", "open_boundaries_2d")
+CASES = ("stable_2d", "paper_2d", "paper_3d", "open_boundaries_2d", "level_outlet_2d")
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -184,6 +201,12 @@ def test_cuda_state_matches_cpu_to_rounding(report, case):
 def test_open_boundaries_emit_and_absorb_the_same_particles(report):
     r = report["open_boundaries_2d"]
     assert r["emitted"] > 0 and r["emitted"] == r["emitted_cuda"]
+    assert r["absorbed_kg"] > 0 and r["absorbed_kg"] == r["absorbed_kg_cuda"]
+
+
+def test_a_level_outlet_spills_and_holds_the_same_particles(report):
+    # the water above the held level spills in the first steps, on both backends alike
+    r = report["level_outlet_2d"]
     assert r["absorbed_kg"] > 0 and r["absorbed_kg"] == r["absorbed_kg_cuda"]
 
 
