@@ -1,0 +1,389 @@
+"""Hybrid 1D-3D study: network-only, hybrid online and full-3D SPH on scenes small
+enough for full-3D SPH (issue: hybrid coupling).
+
+Scenes (all start dry, a constant 1 m^3/s inrush):
+  tee     -- an inrush heading runs 20 m into a T: straight on 20 m east, a side branch
+             20 m north at 90 degrees, both falling 0.5 % to free outlets;
+  fork    -- the paper's fork (built-in ``scene_fork``): a 30 m stem, a Y into two 30 m
+             branches of unequal slope (1 % and 2 %);
+  inrush  -- the inrush point: water bursts in at the dead end of a level 25 m heading
+             (patch at the inrush node) and runs to a free outlet.
+
+Models:
+  network  -- floodnet alone at its default dx (20 m) and at dx 5 m;
+  hybrid   -- an online SPH patch at the junction (at the inrush node for ``inrush``), the
+              network around it at dx 5 m (at the default 20 m a 20 m roadway is a single
+              face and its far end sets the water at the patch's outlet);
+  closure  -- the same patch run alone to quasi-steady, the node a junction table;
+  full-3D  -- SPH over the whole scene: the same roadway pieces with every stub as long
+              as its roadway, water entering through an emitter at the inrush end and
+              leaving through free outlets.
+
+Each is run with the scene's Manning n (0.030) and with n matched to what the full-3D
+SPH's roadways show (``sph_manning``: SPH at this spacing resists the flow more than
+rock does), so that the coupling's own error shows apart from the two models' roadway
+friction.
+
+Measured at each outflow stub's end (where the hybrid's patch hands over): the
+discharge split (share of the outflow, mean over the last AVG_S seconds), the arrival
+time (depth >= 0.05 m) and the mean depth over the last AVG_S; and the wall time.
+Errors are against full-3D.
+
+    python benchmarks/hybrid_study.py [--dx 0.25] [--duration 50] [--scenes tee fork inrush]
+
+prints a table and writes docs/hybrid_study.json and docs/hybrid_study.png.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+
+from floodnet_bench import load as load_average, machine_facts  # noqa: E402
+
+import mines  # noqa: E402
+from mines import CrossSection, Hydrograph, Inrush, Mine, Node, Roadway  # noqa: E402
+
+AVG_S = 20.0           # s, the window the split and depths are averaged over, at the end
+SAMPLE_S = 0.1         # s, probe sampling
+ARRIVAL_M = 0.05
+RECT = CrossSection("rectangle", 3.6, 3.0)
+N_ROCK = 0.030
+
+
+def scene(name: str) -> tuple[Mine, str]:
+    """(mine, patch node)."""
+    if name == "fork":
+        return mines.load("scene_fork"), "FORK"
+    m = Mine(name=f"study_{name}")
+    if name == "tee":
+        m.nodes = [Node("IN", 0, 0, 0.0), Node("T", 20, 0, -0.1),
+                   Node("EAST", 40, 0, -0.2, "outlet", outlet="free"),
+                   Node("NORTH", 20, 20, -0.2, "outlet", outlet="free")]
+        m.roadways = [Roadway("STEM", "IN", "T", RECT, manning_n=N_ROCK),
+                      Roadway("E", "T", "EAST", RECT, manning_n=N_ROCK),
+                      Roadway("N", "T", "NORTH", RECT, manning_n=N_ROCK)]
+        m.inrushes = [Inrush("IN", Hydrograph("constant", rate=1.0))]
+        return m, "T"
+    if name == "inrush":
+        m.nodes = [Node("IN", 0, 0, 0.0), Node("END", 25, 0, -0.05, "outlet", outlet="free")]
+        m.roadways = [Roadway("H", "IN", "END", RECT, manning_n=N_ROCK)]
+        m.inrushes = [Inrush("IN", Hydrograph("constant", rate=1.0))]
+        return m, "IN"
+    raise SystemExit(f"unknown scene {name!r}")
+
+
+def probe_points(mine: Mine, node: str):
+    """(roadway, chainage from the node in plan m) of each outflow stub's end."""
+    from mines.pieces import build_piece
+    pc = build_piece(mine, node)
+    return [(s.roadway, s.length) for s in pc.outflow_stubs], pc
+
+
+class Series:
+    def __init__(self, names):
+        self.names = names
+        self.t, self.depth, self.q = [], [], []
+
+    def add(self, t, depth, q):
+        self.t.append(t); self.depth.append(depth); self.q.append(q)
+
+    def metrics(self, t_end):
+        t = np.array(self.t)
+        d = np.array(self.depth)
+        q = np.array(self.q)
+        late = t > t_end - AVG_S
+        qm = q[late].mean(axis=0)
+        share = qm / qm.sum() if qm.sum() > 0 else qm * np.nan
+        arr = []
+        for k in range(len(self.names)):
+            hit = np.nonzero(d[:, k] >= ARRIVAL_M)[0]
+            arr.append(float(t[hit[0]]) if len(hit) else float("nan"))
+        return {"share": share.tolist(), "discharge_m3s": qm.tolist(), "arrival_s": arr,
+                "depth_m": d[late].mean(axis=0).tolist()}
+
+
+# ---------------------------------------------------------------------- network alone
+def network_probe(model, mine, node, road, s_plan):
+    """(depth m, discharge m^3/s away from the node) in the network at chainage s."""
+    net = model.net
+    rd = [r.id for r in mine.roadways].index(road)
+    r = mine.roadways[rd]
+    L = float(net.r_length[rd])
+    idx = mine.node_index()
+    a, b = mine.nodes[idx[r.from_node]], mine.nodes[idx[r.to_node]]
+    plan = math.hypot(a.x - b.x, a.y - b.y)
+    s = s_plan * L / plan
+    if r.from_node != node:
+        s = L - s
+    n = int(net.r_ncell[rd])
+    seg = L / (n + 1)
+    # the nearest volume: a cell (centres at k * seg) or an end node
+    k = int(round(s / seg))
+    if k <= 0:
+        v = idx[r.from_node]
+    elif k >= n + 1:
+        v = idx[r.to_node]
+    else:
+        v = int(net.r_cell0[rd]) + k - 1
+    depth = float(model.node_depth()[v]) if v < net.n_nodes else max(float(model.eta[v] - net.vbed[v]), 0.0) \
+        if model.V[v] > 0 else 0.0
+    j = min(max(int(s / seg), 0), n)
+    q = float(model.Q[int(net.r_face0[rd]) + j])
+    return depth, (q if r.from_node == node else -q)
+
+
+def run_network(mine, node, points, duration, dx):
+    from floodnet.model import FloodModel, Scenario, Settings
+    model = FloodModel(mine, Scenario(duration=duration, report_interval=duration), Settings(dx=dx))
+    ser = Series([p[0] for p in points])
+    w0 = time.perf_counter()
+    t = 0.0
+    while t < duration - 1e-9:
+        t = min(t + SAMPLE_S, duration)
+        model.advance_to(t)
+        vals = [network_probe(model, mine, node, r, s) for r, s in points]
+        ser.add(t, [v[0] for v in vals], [v[1] for v in vals])
+    wall = time.perf_counter() - w0
+    return {**ser.metrics(duration), "wall_s": wall, "balance_rel": abs(model.mass_balance_error()) /
+            max(model.inflow_volume, 1e-300)}
+
+
+# ---------------------------------------------------------------------- hybrid
+def run_hybrid(mine, node, points, duration, dx_sph, interval, mode="online", cache=None, net_dx=5.0):
+    from floodnet.model import Scenario, Settings
+    from coupling.hybrid import HybridModel
+    w0 = time.perf_counter()
+    h = HybridModel(mine, Scenario(duration=duration, report_interval=duration), Settings(dx=net_dx), [node],
+                    dx=dx_sph,
+                    interval=interval, modes={node: mode}, closure_cache=cache)
+    p = h.patches[0]
+    by_road = {i.roadway: i for i in p.interfaces}
+    ser = Series([q[0] for q in points])
+    t = 0.0
+    while t < duration - 1e-9:
+        t = min(t + max(SAMPLE_S, interval), duration)
+        h.advance_to(t)
+        depth = h.net.node_depth()
+        ser.add(t, [float(depth[by_road[r].net_index]) for r, _ in points],
+                [by_road[r].last_rate for r, _ in points])
+    wall = time.perf_counter() - w0
+    bal = h.balance()
+    extra = {}
+    if mode == "closure":
+        extra = {"measurements": [{"q_in": e.q_in, "shares": e.shares, "steady": e.steady, "sim_s": e.sim_time_s,
+                                   "wall_s": e.wall_s, "cached": e.cached} for e in p.measurements]}
+    return {**ser.metrics(duration), **extra, "wall_s": wall, "sph_wall_s": p.wall_s, "sph_steps": p.steps,
+            "particles": p.peak_particles, "balance_rel": abs(bal["imbalance_m3"]) / max(bal["inflow_m3"], 1e-300),
+            "interface_mismatch_m3": max(abs(i["mismatch_m3"]) for i in bal["interfaces"])}
+
+
+# ---------------------------------------------------------------------- full 3D
+def run_full3d(mine, node, points, duration, dx_sph):
+    from coupling import detail
+    from mines.pieces import build_piece
+    from sph import schemes
+    idx = mine.node_index()
+    plan = {}
+    for r in mine.roadways:
+        if node in (r.from_node, r.to_node):
+            a, b = mine.nodes[idx[r.from_node]], mine.nodes[idx[r.to_node]]
+            plan[r.id] = math.hypot(a.x - b.x, a.y - b.y)
+    pc = build_piece(mine, node, stub_lengths=plan)
+    scheme = schemes.get("stable")
+    lay = detail.layout(pc, dx_sph, scheme, outlets="free")
+    lay.start_fluid = np.zeros((0, 3))
+    sim = detail.build_simulation(lay, scheme)
+    k_of = {s.roadway: k for k, s in enumerate(pc.stubs)}
+    sections = []
+    for r, s_plan in points:
+        k = k_of[r]
+        st, sh = pc.stubs[k], lay.shapes[k]
+        sections.append(detail.ProbeSection(r, sh, lay.back[k] + s_plan * math.hypot(1.0, st.slope), st.width,
+                                            scheme.rc_over_dx * dx_sph))
+    means = detail.ProbeMeans(sections)
+    ser = Series([q[0] for q in points])
+    w0 = time.perf_counter()
+    t = 0.0
+    n_peak = 0
+    while t < duration - 1e-9:
+        t = min(t + SAMPLE_S, duration)
+        sim.run(max(t, sim.t), observers=[means])
+        vals = means.take()
+        ser.add(t, vals[0::2], vals[1::2])
+        n_peak = max(n_peak, sim.particles.n)
+    wall = time.perf_counter() - w0
+    return {**ser.metrics(duration), "wall_s": wall, "sph_steps": sim.steps, "particles": n_peak}
+
+
+def _save(out, path):
+    tmp = Path(path).with_suffix(".tmp")
+    tmp.write_text(json.dumps(out, indent=1))
+    os.replace(tmp, path)
+
+
+def sph_manning(mine, node, points, full):
+    """The Manning n that gives the full-3D SPH's depth for its discharge at each probe
+    (uniform flow assumed there: the probes sit on straight stretches), the median over
+    the probes on downhill roadways: the roadway resistance SPH has at this spacing."""
+    from floodnet.geometry import face_area_radius
+    idx = mine.node_index()
+    vals = []
+    for (road, _), y, q in zip(points, full["depth_m"], full["discharge_m3s"]):
+        r = next(x for x in mine.roadways if x.id == road)
+        a, b = mine.nodes[idx[r.from_node]], mine.nodes[idx[r.to_node]]
+        za, zb = a.z + r.offset_from, b.z + r.offset_to
+        drop = (za - zb) if r.from_node == node else (zb - za)
+        slope = drop / math.hypot(a.x - b.x, a.y - b.y)
+        if slope <= 0 or q <= 0 or y <= 0:
+            continue
+        code, w, h, top = r.section.params
+        A, R = face_area_radius(code, w, h, top, y)
+        vals.append(A * R ** (2 / 3) * math.sqrt(slope) / q)
+    # within the range of real roadways (a short run that has not filled gives nonsense)
+    return float(np.clip(np.median(vals), 0.01, 0.2)) if vals else float(mine.roadways[0].manning_n)
+
+
+def with_manning(mine, n):
+    import copy
+    m = copy.deepcopy(mine)
+    for r in m.roadways:
+        r.manning_n = n
+    return m
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenes", nargs="+", default=["tee", "fork", "inrush"])
+    ap.add_argument("--dx", type=float, default=0.25, help="SPH particle spacing (m)")
+    ap.add_argument("--duration", type=float, default=100.0)
+    ap.add_argument("--interval", type=float, default=0.5, help="coupling interval (s)")
+    ap.add_argument("--out", default=str(HERE.parent / "docs" / "hybrid_study.json"))
+    ap.add_argument("--skip-full", action="store_true", help="reuse full-3D results from --out")
+    ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
+                    help="only combine earlier results (scenes from each file) into --out and report them")
+    args = ap.parse_args()
+    if args.merge:
+        out = None
+        for f in args.merge:
+            d = json.loads(Path(f).read_text())
+            if out is None:
+                out = d
+            else:
+                out["scenes"].update(d["scenes"])
+                out["load_end"] = d.get("load_end")
+        _save(out, args.out)
+        report(out, Path(args.out).with_suffix(".png"))
+        return
+    old = json.loads(Path(args.out).read_text()) if Path(args.out).exists() else {}
+    out = {"machine": machine_facts(), "load_start": load_average(), "dx_sph_m": args.dx,
+           "duration_s": args.duration, "avg_window_s": AVG_S, "coupling_interval_s": args.interval, "scenes": {}}
+    for name in args.scenes:
+        mine, node = scene(name)
+        points, _ = probe_points(mine, node)
+        res = {"patch_node": node, "probes": [{"roadway": r, "from_node_m": s} for r, s in points]}
+        print(f"## {name}: patch at {node}, probes {points}", flush=True)
+        if args.skip_full and name in old.get("scenes", {}):
+            res["full-3D"] = old["scenes"][name]["full-3D"]
+        else:
+            res["full-3D"] = run_full3d(mine, node, points, args.duration, args.dx)
+        print("full-3D:", res["full-3D"], flush=True)
+        out["scenes"][name] = res          # kept at once: the full-3D run is the long one
+        _save(out, args.out)
+        n_sph = sph_manning(mine, node, points, res["full-3D"])
+        res["sph_equivalent_manning_n"] = n_sph
+        print(f"SPH roadways behave like Manning n = {n_sph:.3f} (the mine's: "
+              f"{mine.roadways[0].manning_n:g})", flush=True)
+        for tag, m in (("", mine), (", n matched", with_manning(mine, n_sph))):
+            for dx in (20.0, 5.0):
+                run_network(m, node, points, 5.0, dx)                    # compile
+                res[f"network dx {dx:g}{tag}"] = run_network(m, node, points, args.duration, dx)
+                print(f"network dx {dx:g}{tag}:", res[f"network dx {dx:g}{tag}"], flush=True)
+            res[f"hybrid{tag}"] = run_hybrid(m, node, points, args.duration, args.dx, args.interval)
+            print(f"hybrid{tag}:", res[f"hybrid{tag}"], flush=True)
+            import tempfile
+            with tempfile.TemporaryDirectory() as cache:
+                res[f"closure{tag}"] = run_hybrid(m, node, points, args.duration, args.dx, args.interval, "closure",
+                                                  cache)
+                print(f"closure{tag}:", res[f"closure{tag}"], flush=True)
+                if not tag:
+                    res["closure, cached"] = run_hybrid(m, node, points, args.duration, args.dx, args.interval,
+                                                        "closure", cache)
+                    print("closure, cached:", res["closure, cached"], flush=True)
+        out["scenes"][name] = res
+        out["load_end"] = load_average()
+        _save(out, args.out)
+    report(out, Path(args.out).with_suffix(".png"))
+
+
+def errors(res):
+    ref = res["full-3D"]
+    rows = []
+    for model in [k for k in res if k.startswith(("network", "hybrid", "closure"))] + ["full-3D"]:
+        if not isinstance(res[model], dict):
+            continue
+        r = res[model]
+        share = np.array(r["share"])
+        err_share = float(np.nanmax(np.abs(share - np.array(ref["share"])))) if len(share) > 1 else float("nan")
+        arr = np.array(r["arrival_s"])
+        arr_ref = np.array(ref["arrival_s"])
+        err_arr = float(np.nanmax(np.abs(arr - arr_ref) / arr_ref))
+        d = np.array(r["depth_m"])
+        d_ref = np.array(ref["depth_m"])
+        err_d = float(np.nanmax(np.abs(d - d_ref) / d_ref))
+        rows.append((model, r, err_share, err_arr, err_d))
+    return rows
+
+
+def report(out, png):
+    lines = [f"| scene | model | wall s | split (share per outflow) | split error | arrival s | arrival error | "
+             f"depth m | depth error |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, res in out["scenes"].items():
+        for model, r, es, ea, ed in errors(res):
+            fmt = lambda a, f: " / ".join(f"{x:{f}}" for x in a)
+            lines.append(f"| {name} | {model} | {r['wall_s']:.3g} | {fmt(r['share'], '.3f')} | "
+                         f"{'' if math.isnan(es) else f'{es:.3f}'} | {fmt(r['arrival_s'], '.1f')} | {ea:.1%} | "
+                         f"{fmt(r['depth_m'], '.3f')} | {ed:.1%} |")
+    print("\n".join(lines))
+    try:
+        plot(out, png)
+    except Exception as e:  # noqa: BLE001 -- the table is the result; a plot failure is reported
+        print(f"plot failed: {e}")
+
+
+def plot(out, png):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    marks = {"network dx 20": "o", "network dx 5": "s", "hybrid": "^", "closure": "v", "closure, cached": "<",
+             "network dx 20, n matched": "P", "network dx 5, n matched": "X", "hybrid, n matched": "D",
+             "closure, n matched": "d"}
+    for name, res in out["scenes"].items():
+        for model, r, es, ea, ed in errors(res):
+            if model == "full-3D":
+                continue
+            for ax, e in zip(axes, (es, ed)):
+                if not math.isnan(e):
+                    ax.scatter(r["wall_s"], max(e, 1e-4), marker=marks[model], s=50, label=f"{name}: {model}")
+    for ax, what in zip(axes, ("largest error in discharge share", "largest relative depth error")):
+        ax.set_xscale("log"); ax.set_yscale("log")
+        ax.set_xlabel("wall time (s)"); ax.set_ylabel(what); ax.grid(True, which="both", alpha=0.3)
+    axes[1].legend(fontsize=7, loc="best")
+    fig.suptitle("hybrid 1D-3D against full-3D SPH: error against wall time")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+
+
+if __name__ == "__main__":
+    main()
