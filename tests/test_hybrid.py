@@ -170,12 +170,12 @@ def test_a_level_outlet_at_the_lakes_own_level_keeps_the_lake_at_rest():
     sim, out, m0 = lake(level=0.1)
     pa = sim.particles
     fl = pa.kind == FLUID
-    # the downstream water holds the lake: a rim of particles above 0.1 m (the top layer
-    # sits at 0.09 m, settling lifts a few) may spill, nothing else leaves
-    assert out.mass_total <= 0.02 * m0
-    # still water: no flow towards the outlet beyond the settling of a fresh lattice
-    # (free outflow reaches ~sqrt(g h) ~ 1 m/s within 0.1 s)
-    assert np.abs(pa.vel[fl, 0]).max() < 0.15
+    # the downstream water holds the lake: at most a few particles of the top layer (at
+    # 0.09 m, lifted by the settling of a fresh lattice) may spill; measured: none
+    assert out.mass_total <= 0.005 * m0
+    # still water: no flow towards the outlet beyond that settling (measured 1.3e-3 m/s;
+    # the same lake behind a free outfall runs at 0.8 m/s)
+    assert np.abs(pa.vel[fl, 0]).max() < 0.02
     # and what is there is all accounted for
     assert pa.m[fl].sum() + out.mass_total == pytest.approx(m0, rel=1e-12)
 
@@ -183,7 +183,7 @@ def test_a_level_outlet_at_the_lakes_own_level_keeps_the_lake_at_rest():
 def test_a_level_outlet_with_no_water_downstream_is_a_free_outfall():
     sim, out, m0 = lake(level=0.0)
     # the lake runs out over the brink: in 0.5 s a dam-break front (~1 m/s) empties the
-    # 0.2 m beyond the plane and draws down the lake behind it
+    # 0.2 m beyond the plane and draws down the lake behind it (measured: 44 % gone)
     assert out.mass_total >= 0.3 * m0
 
 
