@@ -175,9 +175,7 @@ def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stab
     shares = last / last.sum() if last.sum() > 0 else np.full(len(names), 1.0 / max(len(names), 1))
     fl = sim.fluid()
     k_in = [s.roadway for s in pc.stubs].index(pc.inflow_stub.roadway) if pc.inflow_stub is not None else None
-    r_node = 0.5 * min(s.width for s in pc.stubs)
-    near = np.hypot(fl["pos"][:, 0], fl["pos"][:, 1]) < r_node
-    node_depth = float((fl["m"][near] / fl["rho"][near]).sum() / (math.pi * r_node ** 2))
+    node_depth, _ = detail.node_water(pc, fl)
     e = ClosureEntry(q_in=q_real, shares={r: float(x) for r, x in zip(names, shares)},
                      stored_m3=float(fl["m"].sum() / detail.RHO0), node_depth_m=node_depth,
                      inflow_depth_m=float(vals[2 * k_in]) if k_in is not None else node_depth,

@@ -246,6 +246,18 @@ def floor_heights(shapes, points):
     return b[np.arange(len(points)), k], k
 
 
+def node_water(piece, fluid) -> tuple[float, float]:
+    """(mean depth m, plan speed m/s) of the water over a disc at the node as wide as its
+    narrowest roadway; ``fluid``: ``Simulation.fluid()``."""
+    r = 0.5 * min(s.width for s in piece.stubs)
+    pos = fluid["pos"]
+    near = np.hypot(pos[:, 0], pos[:, 1]) < r if len(pos) else np.zeros(0, bool)
+    if not near.any():
+        return 0.0, 0.0
+    depth = float((fluid["m"][near] / fluid["rho"][near]).sum() / (math.pi * r * r))
+    return depth, float(np.linalg.norm(fluid["vel"][near, :2].mean(axis=0)))
+
+
 @dataclass
 class ProbeSection:
     stub: str

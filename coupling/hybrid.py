@@ -123,6 +123,7 @@ class Patch:
     wall_s: float = 0.0
     steps: int = 0
     node_depth: float = 0.0      # m, latest mean depth at the node
+    node_speed: float = 0.0      # m/s, latest plan speed of the water there
     probe_depth: list = field(default_factory=list)
     peak_particles: int = 0
     handed_m3: float = 0.0       # water put into the patch node on closing (m^3)
@@ -414,7 +415,7 @@ class HybridModel:
                 i.net_m3 = got
             if p.online and p.mode == "online":
                 self._network_to_patch(p)
-                self._haz.update_node(self.mine.node_index()[p.node], t1, p.node_depth, self._node_speed(p))
+                self._haz.update_node(self.mine.node_index()[p.node], t1, p.node_depth, p.node_speed)
             elif p.online and p.phase == "table":
                 _, _, depth, _ = p.table.lookup(p.q_smooth)
                 p.node_depth = depth
@@ -493,7 +494,7 @@ class HybridModel:
             raise _PatchFailed(failure, rates)
         vals = p.means.take()
         p.probe_depth = vals[0::2]
-        p.node_depth = _node_depth(p)
+        p.node_depth, p.node_speed = detail.node_water(p.piece, p.sim.fluid())
         self._watch_steady(p, emitted - back, {i.roadway: i.last_rate * dt for i in p.interfaces
                                                if i.role == "outflow"}, dt, t1)
         return rates
@@ -567,16 +568,6 @@ class HybridModel:
         outlets = {a.name: a for a in p.layout.absorbers if hasattr(a, "set_downstream")}
         for r, (d, u) in self._downstream(p).items():
             outlets[r].set_downstream(d, u)
-
-    def _node_speed(self, p: Patch) -> float:
-        fl = p.sim.fluid()
-        if len(fl["pos"]) == 0:
-            return 0.0
-        r = 0.5 * min(s.width for s in p.piece.stubs)
-        near = np.hypot(fl["pos"][:, 0], fl["pos"][:, 1]) < r
-        if not near.any():
-            return 0.0
-        return float(np.linalg.norm(fl["vel"][near, :2].mean(axis=0)))
 
     # ------------------------------------------------------------------ closure patches
     def _inflow_to_node(self, p: Patch, t0: float) -> float:
@@ -927,16 +918,6 @@ def _smallest_inflow(piece, dx: float) -> float:
 def _volume_at(model: FloodModel, v: int, level: float) -> float:
     from floodnet import kernels as K
     return float(K._vol(int(v), float(level), model._net_t)[0])
-
-
-def _node_depth(p: Patch) -> float:
-    """Mean water depth (m) over a disc at the node as wide as its narrowest roadway."""
-    fl = p.sim.fluid()
-    if len(fl["pos"]) == 0:
-        return 0.0
-    r = 0.5 * min(s.width for s in p.piece.stubs)
-    near = np.hypot(fl["pos"][:, 0], fl["pos"][:, 1]) < r
-    return float((fl["m"][near] / fl["rho"][near]).sum() / (math.pi * r * r))
 
 
 def _original_mesh(mine: Mine):
