@@ -53,8 +53,8 @@ def test_the_netcdf_has_the_patch_interfaces_over_time(hybrid_run):
         # nothing has crossed at t = 0; by 30 s the patch passes on most of the 0.4 m3/s
         assert q[0] == 0.0 and 0.1 < q[-1] < 0.6
         assert set(np.unique(ds["patch_interface_online"].values)) <= {0, 1, 2}
-        # the mesh is the mine's own: no interface node, no stub roadway
-        assert "FACE~R1" not in [str(x) for x in ds["mesh1d_node_id"].values] if "mesh1d_node_id" in ds else True
+        # the mesh is the mine's own: its 5 nodes and 4 roadways, no interface node, no stub
+        assert ds.sizes["mesh1d_nNodes"] == 5 and ds.sizes["mesh1d_nEdges"] == 4
 
 
 def test_render_draws_the_patch_at_each_report_time(hybrid_run):
