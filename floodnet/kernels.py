@@ -1262,3 +1262,48 @@ def node_water_depth(v, net, eta, Af, mode, Q):
                 leaving = Q[f] > 0.0 if fL[f] == v else Q[f] < 0.0
                 d = max(d, y if leaving else min(y, fz[f] + y - z))
     return d
+
+
+@jit
+def report_fields(net, eta, V, Af, mode, Q, r_crown, depth, level, edge_depth, edge_filled):
+    """What a report shows, per node and roadway, in one pass (on the 10,000-roadway mine
+    the per-node Python loop this replaces cost 0.3 s a report, more than the hour of
+    flooding between two reports):
+
+    depth: water depth at each node (m, node_water_depth; a fixed-level outlet's level over
+    its floor); level: its water surface (m), the piezometric level where surcharged;
+    edge_depth: the deepest water in each roadway (m), over its cells or at its ends;
+    edge_filled: the fraction of each roadway's cells full to the roof (a roadway too short
+    for a cell of its own: 1 when the water at both ends stands over its roof)."""
+    vkind = net[0][0]
+    vz0 = net[0][1]
+    fz = net[1][2]
+    (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
+    bc = net[4]
+    node_z = net[5]
+    vfull = net[6]
+    for v in range(len(depth)):
+        if vkind[v] == FIXED:
+            depth[v] = max(bc[v] - node_z[v], 0.0)
+            level[v] = node_z[v] + depth[v]
+        else:
+            depth[v] = node_water_depth(v, net, eta, Af, mode, Q)
+            level[v] = node_z[v] + depth[v]
+            if vkind[v] < FIXED and eta[v] > level[v]:
+                level[v] = eta[v]
+    for rd in range(len(r_cell0)):
+        c0 = r_cell0[rd]
+        n = r_ncell[rd]
+        f0 = r_face0[rd]
+        d = max(level[r_from[rd]] - fz[f0], level[r_to[rd]] - fz[f0 + n], 0.0)
+        nfull = 0
+        for i in range(c0, c0 + n):
+            if V[i] > 0.0 and eta[i] - vz0[i] > d:
+                d = eta[i] - vz0[i]
+            if V[i] >= vfull[i] * (1.0 - 1e-9):
+                nfull += 1
+        edge_depth[rd] = d
+        if n:
+            edge_filled[rd] = nfull / n
+        else:
+            edge_filled[rd] = 1.0 if min(level[r_from[rd]], level[r_to[rd]]) >= fz[f0] + r_crown[rd] else 0.0

@@ -296,25 +296,22 @@ class FloodModel:
         return self.inflow_volume - self.outflow_volume - (self.storage_volume() - self.storage0)
 
     # ------------------------------------------------------------------ report values
+    def _report_fields(self):
+        """(node depth, node level, roadway depth, roadway fraction full), see
+        kernels.report_fields."""
+        net = self.net
+        out = (np.empty(net.n_nodes), np.empty(net.n_nodes), np.empty(net.n_roadways), np.empty(net.n_roadways))
+        K.report_fields(self._net_t, self.eta, self.V, self._Af, self._mode, self.Q, net.r_crown, *out)
+        return out
+
     def node_depth(self) -> np.ndarray:
         """Water depth at each node (m), see kernels.node_water_depth."""
-        net = self.net
-        d = np.empty(net.n_nodes)
-        for v in range(net.n_nodes):
-            if net.vkind[v] == FIXED:
-                d[v] = max(self._bc[v] - net.node_z[v], 0.0)
-            else:
-                d[v] = K.node_water_depth(v, self._net_t, self.eta, self._Af, self._mode, self.Q)
-        return d
+        return self._report_fields()[0]
 
     def node_level(self) -> np.ndarray:
         """Water surface at each node (m): floor plus depth; where the node is surcharged,
         the piezometric level of its volume."""
-        net = self.net
-        lev = net.node_z + self.node_depth()
-        unknown = net.vkind[:net.n_nodes] < FIXED
-        lev[unknown] = np.maximum(lev[unknown], self.eta[:net.n_nodes][unknown])
-        return lev
+        return self._report_fields()[1]
 
     def _mid_faces(self):
         net = self.net
@@ -331,31 +328,13 @@ class FloodModel:
         return np.where(a > 1e-6, q / np.maximum(a, 1e-6), 0.0)
 
     def edge_depth(self) -> np.ndarray:
-        """Deepest water in each roadway (m): over its cells, or at its single face."""
-        net = self.net
-        d = np.where(self.V > 0, self.eta - net.vz0, 0.0)
-        lev = self.node_level()
-        out = np.empty(net.n_roadways)
-        for rd in range(net.n_roadways):
-            c0, n, f0 = net.r_cell0[rd], net.r_ncell[rd], net.r_face0[rd]
-            ends = max(lev[net.r_from[rd]] - net.fz[f0], lev[net.r_to[rd]] - net.fz[f0 + n], 0.0)
-            out[rd] = max(ends, d[c0:c0 + n].max()) if n else ends
-        return out
+        """Deepest water in each roadway (m): over its cells, or at its ends."""
+        return self._report_fields()[2]
 
     def edge_filled(self) -> np.ndarray:
-        """Fraction of each roadway full to the roof: its cells, or its face for a
-        roadway too short to hold a cell of its own."""
-        net = self.net
-        full = self.V >= net.vfull * (1 - 1e-9)
-        out = np.empty(net.n_roadways)
-        lev = self.node_level()
-        for rd in range(net.n_roadways):
-            c0, n, f0 = net.r_cell0[rd], net.r_ncell[rd], net.r_face0[rd]
-            if n:
-                out[rd] = full[c0:c0 + n].mean()
-            else:
-                out[rd] = float(min(lev[net.r_from[rd]], lev[net.r_to[rd]]) >= net.fz[f0] + net.r_crown[rd])
-        return out
+        """Fraction of each roadway full to the roof: its cells, or, for a roadway too
+        short to hold a cell of its own, whether the water at both ends is over its roof."""
+        return self._report_fields()[3]
 
     def mesh(self) -> NetworkMesh:
         m, net = self.mine, self.net
@@ -369,12 +348,9 @@ class FloodModel:
             edge_full_area=np.array([r.section.full_area for r in m.roadways]), crs=m.crs, mine_name=m.name)
 
     def snapshot(self) -> Snapshot:
-        depth = self.node_depth()
-        lev = self.net.node_z + depth
-        unknown = self.net.vkind[:self.net.n_nodes] < FIXED
-        lev[unknown] = np.maximum(lev[unknown], self.eta[:self.net.n_nodes][unknown])
-        return Snapshot(time=self.time, node_depth=depth, node_level=lev, edge_discharge=self.edge_discharge(), edge_velocity=self.edge_velocity(),
-                        edge_depth=self.edge_depth(), edge_filled=self.edge_filled(),
+        depth, lev, edge_depth, edge_filled = self._report_fields()
+        return Snapshot(time=self.time, node_depth=depth, node_level=lev, edge_discharge=self.edge_discharge(),
+                        edge_velocity=self.edge_velocity(), edge_depth=edge_depth, edge_filled=edge_filled,
                         flooded_volume=self.storage_volume(), inflow_volume=self.inflow_volume,
                         outflow_volume=self.outflow_volume)
 
