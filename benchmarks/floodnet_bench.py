@@ -24,12 +24,14 @@ docs/floodnet_speed_error.png):
    one thread (SWMM: THREADS 1; floodnet's kernels are serial).
 3. Error against wall time on the demo mine for --error-duration (default 2 h: the
    reference costs ~100x a default run): both schemes ("saint-venant" = advection on,
-   "local-inertial" = off) at dx = 40, 20, 10, 5 m (--error-dx), and SWMM (conduits split
-   at 20 m, and unsplit), each against a refined floodnet reference (Saint-Venant,
-   dx = 1.25 m (--ref-dx), a quarter of the finest run's, wave_courant 0.5). Errors over every node the reference reaches (depth >= 5 cm):
-   arrival time |t - t_ref| (a node a run never reaches counts duration - t_ref) and peak
-   depth |d - d_ref| (floodnet: its per-step maxima; SWMM: its 10 s reports), mean and
-   max. One run each (wall times of single runs; the timings of part 1 are medians).
+   "local-inertial" = off) with the default van Leer face depth, and Saint-Venant with the
+   first-order upwind face depth, at dx = 40, 28, 20, 14, 10, 7, 6, 5 m (--error-dx), and
+   SWMM (conduits split at 20 m, and unsplit), each against a refined floodnet reference
+   (default settings at dx = 1.25 m (--ref-dx), a quarter of the finest run's, wave_courant
+   0.5). Errors over every node the reference reaches (depth >= 5 cm): arrival time
+   |t - t_ref| (a node a run never reaches counts duration - t_ref) and peak depth
+   |d - d_ref| (floodnet: its per-step maxima; SWMM: its 10 s reports), mean and max.
+   Wall times are medians of --repeats runs (floodnet: build + run; SWMM: open/run/close).
 
 The machine is shared: the load average is printed before and after each part.
 """
@@ -210,7 +212,7 @@ def section_text(facts, load0, load1, total_s, warm_s, speed_rows, err_rows, ref
              f"for this machine. The whole run took {total_s / 60:.1f} min; compiling "
              f"the kernels (warm-up, not counted) {warm_s:.0f} s.")
     L.append("")
-    L.append("**How.** floodnet: default settings (Saint-Venant, dx = 20 m), each mine's own inrush, "
+    L.append("**How.** floodnet: default settings (Saint-Venant, van Leer face depth, dx = 20 m), each mine's own inrush, "
              "reports every hour; *run* is `FloodModel.run()` (median of the repeats shown), *build* is "
              "`FloodModel()`. SWMM 5.2 through swmm-toolkit: `write_inp` with conduits split at 20 m (the "
              "floodnet cell spacing), DYNWAVE, variable step 0.75 capped at 1 s (at 2 s SWMM blows up on the "
@@ -228,20 +230,22 @@ def section_text(facts, load0, load1, total_s, warm_s, speed_rows, err_rows, ref
         L.append(r["md"])
     L.append("")
     L.append(f"**Speed against error** on the demo mine, the first {args.error_duration / 60:.0f} minutes of its inrush (2 m³/s "
-             f"decaying over 8 h), single runs, against a floodnet reference at dx = {args.ref_dx:g} m with wave_courant "
-             f"0.5 ({ref_info}). Errors over the {err_rows[0]['err']['nodes'] if err_rows else 0} nodes the "
+             f"decaying over 8 h); wall = build + run, median of {args.repeats} runs (SWMM: its open/run/close, "
+             f"median of {args.repeats}); against a floodnet reference (default settings: Saint-Venant, van Leer face "
+             f"depth) at dx = {args.ref_dx:g} m with wave_courant 0.5 ({ref_info}). *face depth*: `Settings.limiter`, "
+             f"the default van Leer limited face depth or first-order upwind. Errors over the {err_rows[0]['err']['nodes'] if err_rows else 0} nodes the "
              f"reference reaches (5 cm): arrival |t − t_ref| (never reached: duration − t_ref) and peak depth "
              f"|d − d_ref|, mean / max. Plot: `docs/floodnet_speed_error.png`.")
     L.append("")
-    L.append("| model | scheme | dx or conduit (m) | wall (s) | arrival error mean / max (s) | "
+    L.append("| model | scheme | face depth | dx or conduit (m) | wall (s) | arrival error mean / max (s) | "
              "peak depth error mean / max (m) | missed | extra |")
-    L.append("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    L.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in err_rows:
         e = r["err"]
         if e is None:
-            L.append(f"| {r['model']} | {r['scheme']} | {r['dx']} | — | {r['note']} | | | |")
+            L.append(f"| {r['model']} | {r['scheme']} | {r['limiter']} | {r['dx']} | — | {r['note']} | | | |")
             continue
-        L.append(f"| {r['model']} | {r['scheme']} | {r['dx']} | {r['wall']:.2f} | {e['arr_mean']:.1f} / "
+        L.append(f"| {r['model']} | {r['scheme']} | {r['limiter']} | {r['dx']} | {r['wall']:.2f} | {e['arr_mean']:.1f} / "
                  f"{e['arr_max']:.0f} | {e['peak_mean']:.3f} / {e['peak_max']:.2f} | {e['missed']} | {e['extra']} |")
     L.append("")
     L.append("**Against the targets.** " + " ".join(verdicts))
@@ -269,19 +273,20 @@ def plot(err_rows, path: Path, duration, ref_dx):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
-    style = {"saint-venant": ("o", "C0"), "local-inertial": ("s", "C1"), "DYNWAVE": ("^", "C3")}
+    style = {("saint-venant", "van-leer"): ("o", "C0"), ("saint-venant", "upwind"): ("D", "C2"),
+             ("local-inertial", "van-leer"): ("s", "C1"), ("DYNWAVE", ""): ("^", "C3")}
     for ax, key, label in ((axes[0], "arr_mean", "mean arrival-time error (s)"),
                            (axes[1], "peak_mean", "mean peak-depth error (m)")):
-        for scheme, (mk, col) in style.items():
-            rows = [r for r in err_rows if r["scheme"] == scheme and r["err"] is not None]
+        for (scheme, limiter), (mk, col) in style.items():
+            rows = [r for r in err_rows if r["scheme"] == scheme and r["limiter"] == limiter and r["err"] is not None]
             if not rows:
                 continue
             x = [r["wall"] for r in rows]
             y = [max(r["err"][key], 1e-4) for r in rows]
             ax.loglog(x, y, mk + ("-" if scheme != "DYNWAVE" else ""), color=col,
-                      label=("SWMM " if scheme == "DYNWAVE" else "floodnet ") + scheme)
+                      label="SWMM DYNWAVE" if scheme == "DYNWAVE" else f"floodnet {scheme}, {limiter}")
             for r, xi, yi in zip(rows, x, y):
-                ax.annotate(str(r["dx"]), (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=8)
+                ax.annotate(str(r["dx"]), (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
         ax.set_xlabel("wall time (s)")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
@@ -304,7 +309,7 @@ def main(argv=None):
     ap.add_argument("--error-duration", type=float, default=7200.0, help="s of the speed/error study")
     ap.add_argument("--duration", type=float, default=DAY, help="s of flooding timed (24 h)")
     ap.add_argument("--ref-dx", type=float, default=1.25, help="m; cell spacing of the error study's reference")
-    ap.add_argument("--error-dx", type=float, nargs="+", default=[40.0, 20.0, 10.0, 5.0],
+    ap.add_argument("--error-dx", type=float, nargs="+", default=[40.0, 28.0, 20.0, 14.0, 10.0, 7.0, 6.0, 5.0],
                     help="m; cell spacings of the error study")
     ap.add_argument("--no-docs", action="store_true", help="print only; leave docs/ alone")
     args = ap.parse_args(argv)
@@ -378,17 +383,21 @@ def main(argv=None):
     ref_info = f"{ref_run.run_s:.0f} s, {ref_run.steps:,} steps"
     ref = fn_arrival_peak(ref_run.results)
     err_rows = []
-    for adv in (True, False):
+    for adv, limiter in ((True, "van-leer"), (True, "upwind"), (False, "van-leer")):
         for dx in args.error_dx:
-            s = Settings(dx=dx, advection=adv)
-            r = floodnet_run(demo, T, s, report=T, keep=True)
-            row = {"model": "floodnet", "scheme": s.scheme, "dx": f"{dx:g}", "wall": r.build_s + r.run_s,
+            s = Settings(dx=dx, advection=adv, limiter=limiter)
+            runs = [floodnet_run(demo, T, s, report=T, keep=True) for _ in range(args.repeats)]
+            r = runs[-1]
+            wall = statistics.median(x.build_s + x.run_s for x in runs)
+            row = {"model": "floodnet", "scheme": s.scheme, "limiter": limiter, "dx": f"{dx:g}", "wall": wall,
                    "err": None if r.error else errors(ref, fn_arrival_peak(r.results), T), "note": r.error}
             err_rows.append(row)
-            log(f"floodnet {s.scheme} dx {dx:g}: {row['wall']:.2f} s, {row['err']}")
+            log(f"floodnet {s.scheme} {limiter} dx {dx:g}: {row['wall']:.2f} s, {row['err']}")
     for max_len, lab in ((20.0, "20"), (None, "unsplit")):
-        sw = swmm_run(demo, T, max_len, report=10.0, keep=True)
-        row = {"model": "SWMM", "scheme": "DYNWAVE", "dx": lab, "wall": sw.wall_s,
+        sws = [swmm_run(demo, T, max_len, report=10.0, keep=True) for _ in range(args.repeats)]
+        sw = sws[-1]
+        row = {"model": "SWMM", "scheme": "DYNWAVE", "limiter": "", "dx": lab,
+               "wall": statistics.median(x.wall_s for x in sws),
                "err": errors(ref, sw_arrival_peak(sw.result), T), "note": None}
         err_rows.append(row)
         log(f"SWMM conduits {lab}: {sw.wall_s:.2f} s, continuity {sw.continuity_pct} %, {row['err']}")
@@ -412,7 +421,8 @@ def main(argv=None):
             ok = [r for r in fn_rows if all(r["err"][k] <= e[k] for k in keys)]
             if ok:
                 best = min(ok, key=lambda r: r["wall"])
-                parts.append(f"at equal or smaller {what} the fastest floodnet run ({best['scheme']}, dx "
+                parts.append(f"at equal or smaller {what} the fastest floodnet run ({best['scheme']}, "
+                             f"{best['limiter']}, dx "
                              f"{best['dx']} m) takes {best['wall']:.2f} s, "
                              + (f"{sw['wall'] / best['wall']:.1f}x faster" if sw["wall"] >= best["wall"]
                                 else f"{best['wall'] / sw['wall']:.1f}x slower"))

@@ -221,7 +221,60 @@ def upwind_depth(f, up, net, eta, ymean):
 
 
 @jit
-def _face_geometry(f, net, eta, Q, ymean):
+def tvd_face_depth(yu, yd, yuu, limiter):
+    """Face depth (m) from the upwind depth yu, the downstream yd and the one beyond the
+    upwind yuu: the upwind depth plus a limited share of the jump downstream (Sweby
+    1984), so a front running onto a dry or shallow bed is not smeared ahead of itself
+    as first-order upwinding smears it; first order at a local extremum."""
+    dd = yd - yu
+    du = yu - yuu
+    if dd * du <= 0.0:
+        return yu
+    r = du / dd
+    # minmod (1) or van Leer (2); both keep psi < 2, so the face never closes at a front
+    # running onto a dry bed (superbee's psi = 2 does close it: the front stalls)
+    psi = min(r, 1.0) if limiter == 1 else 2.0 * r / (1.0 + r)
+    return yu + 0.5 * psi * dd
+
+
+@jit
+def limited_face_depth(f, up, yu, froad, fz, r_cell0, r_ncell, r_face0, r_from, r_to, eta, ymean, limiter):
+    """The TVD face depth of face f whose upwind volume is up (upwind depth yu). Beside a
+    node, the node's depth is its water over the roadway's end invert; a face whose upwind
+    volume is a node stays first order (beyond a node there is no one upwind roadway)."""
+    if limiter == 0:
+        return yu
+    rd = froad[f]
+    f0 = r_face0[rd]
+    j = f - f0
+    n = r_ncell[rd]
+    if n == 0:
+        return yu
+    c0 = r_cell0[rd]
+    a = r_from[rd]
+    b = r_to[rd]
+    fn_ = f0 + n
+    if j == 0 or j == n:
+        # between a cell and an end node: the node is downstream, or upwind (first order)
+        if (j == 0 and up != c0) or (j == n and up != c0 + n - 1):
+            return yu
+        if j == 0:
+            yd = max(eta[a] - fz[f0], 0.0)
+            yuu = ymean[c0 + 1] if n >= 2 else max(eta[b] - fz[fn_], 0.0)
+        else:
+            yd = max(eta[b] - fz[fn_], 0.0)
+            yuu = ymean[c0 + n - 2] if n >= 2 else max(eta[a] - fz[f0], 0.0)
+        return tvd_face_depth(yu, yd, yuu, limiter)
+    L = c0 + j - 1
+    if up == L:
+        yuu = ymean[L - 1] if j >= 2 else max(eta[a] - fz[f0], 0.0)
+        return tvd_face_depth(yu, ymean[L + 1], yuu, limiter)
+    yuu = ymean[L + 2] if j <= n - 2 else max(eta[b] - fz[fn_], 0.0)
+    return tvd_face_depth(yu, ymean[L], yuu, limiter)
+
+
+@nb.njit(cache=True, inline='always')
+def _face_geometry(f, net, eta, Q, ymean, limiter):
     """Upwind face depth and flow geometry at time level n.
 
     Returns (mode, sgn, A, R, T, Qexplicit): mode 0 dry, 1 normal (implicit level
@@ -305,6 +358,15 @@ def _face_geometry(f, net, eta, Q, ymean):
         E = min(y + u * u / (2.0 * G), 1.5 * y)
         qc = critical_discharge(shp, w, h, top, E)
         return 2, sgn, A, Rh, T, sgn * qc
+    # a normal face: the flow area from the limited face depth. The overfalls above keep
+    # the upwind depth, which their critical-flow rules are written for, and so does the
+    # hydraulic radius of friction: friction acts on the water that is moving, and taking
+    # it from the limited depth made fronts arrive late (docs/floodnet.md)
+    yl = limited_face_depth(f, up, yf, froad, fz, net[2][0], net[2][1], net[2][2], net[2][3], net[2][4], eta, ymean,
+                            limiter)
+    if yl != yf:
+        A = face_area_radius(shp, w, h, top, yl)[0]
+        T = sections.top_width(shp, w, h, top, min(yl, h)) if yl < h else 0.0
     return 1, sgn, A, Rh, T, 0.0
 
 
@@ -346,6 +408,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     dt_max = prm[2]
     advect = prm[3] > 0.0
     tol = prm[4]
+    limiter = int(prm[6])
     nv = len(V)
     nr = len(r_cell0)
 
@@ -394,7 +457,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
         rd = r_list[kk]
         f0 = r_face0[rd]
         for f in range(f0, f0 + r_ncell[rd] + 1):
-            m, sg, A, Rh, T, qx = _face_geometry(f, net, eta, Q, ymean)
+            m, sg, A, Rh, T, qx = _face_geometry(f, net, eta, Q, ymean, limiter)
             # the face velocity is the momentum variable carried between steps (Stelling &
             # Duinmeijer 2003); a face that was dry starts from rest
             if mode[f] != 1 or m != 1:

@@ -34,6 +34,10 @@ class SolverError(RuntimeError):
         self.where = where
 
 
+# face-depth reconstructions, in the order of the kernel's codes (floodnet.kernels.tvd_face_depth)
+LIMITERS = ("upwind", "minmod", "van-leer")
+
+
 @dataclass
 class Settings:
     """Numerical settings. Defaults are the measured best speed/accuracy trade-off
@@ -48,6 +52,9 @@ class Settings:
     advection: bool = True         # full Saint-Venant; False = local-inertial approximation
     celerity: float = 1000.0       # m/s, pressure-wave speed in full roadways (slot)
     newton_tol: float = 1e-9       # level increment, relative to 1 m + |level|, at which Newton stops
+    limiter: str = "van-leer"      # face depth: "upwind" (first order) or a TVD limiter of the jump downstream
+                                   # ("minmod", "van-leer"); van Leer's fronts lead by about half as much at
+                                   # equal cost (docs/floodnet.md, docs/benchmarks.md)
 
     @property
     def scheme(self) -> str:
@@ -60,6 +67,8 @@ class Settings:
                 raise MineError(f"setting {name} must be a positive finite number, got {v!r}")
         if not (math.isfinite(self.wave_courant) and self.wave_courant >= 0):
             raise MineError(f"setting wave_courant must be >= 0, got {self.wave_courant!r}")
+        if self.limiter not in LIMITERS:
+            raise MineError(f"setting limiter must be one of {', '.join(LIMITERS)}, got {self.limiter!r}")
         if self.courant > 1.0:
             raise MineError(f"setting courant must be <= 1 (explicit advection), got {self.courant}")
         if self.dt_min >= self.dt_max:
@@ -198,7 +207,7 @@ class FloodModel:
                      np.zeros(len(p_node), dtype=np.int64), np.full(len(p_node), float(zout)), np.zeros(len(p_node)))
         st = self.settings
         self._prm = np.array([st.courant, st.wave_courant, st.dt_max, 1.0 if st.advection else 0.0,
-                              st.newton_tol, st.dt_min])
+                              st.newton_tol, st.dt_min, float(LIMITERS.index(st.limiter))])
         self._acc = np.zeros(9)  # Kahan sums (inflow, outflow, clipped); Newton and CG iterations; cold restarts
         self._thr = np.array([sc.arrival_depth, sc.impassable_depth, sc.impassable_depth_velocity])
         self._hz = (np.zeros(nn), np.zeros(nn), np.full(nn, np.nan), np.full(nn, np.nan), np.zeros(nn),

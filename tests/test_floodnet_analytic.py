@@ -7,15 +7,16 @@ import pytest
 
 from mines import CrossSection, Hydrograph, Inrush, Mine, Node, Pump, Roadway
 from floodnet.model import FloodModel, Scenario, Settings
+from mines.errors import MineError
 
 from floodnet_cases import dip, exact_dip_volume, ritter_depth, stoker_depth, straight
 
 
-def _dam_break_error(dx, h1):
+def _dam_break_error(dx, h1, limiter="van-leer"):
     """L1 depth error (m^2) of a 1 m dam break at x = 1000 m in a 2 km frictionless
     horizontal roadway after 100 s (waves stay 300 m clear of the ends)."""
     m = straight(length=2000.0, width=4.0, height=5.0, n=0.0)
-    fm = FloodModel(m, Scenario(duration=100, report_interval=100), Settings(dx=dx, wave_courant=0.5))
+    fm = FloodModel(m, Scenario(duration=100, report_interval=100), Settings(dx=dx, wave_courant=0.5, limiter=limiter))
     road, s = fm.cell_chainage()
     cells = road >= 0
     fm.set_levels(cells & (s < 1000.0), 1.0)
@@ -29,16 +30,31 @@ def _dam_break_error(dx, h1):
     return float(np.sum(np.abs(depth - exact)) * dx)
 
 
-@pytest.mark.parametrize("h1, name", [(0.0, "Ritter dry bed"), (0.1, "Stoker wet bed")])
-def test_dam_break_converges_to_the_exact_solution(h1, name):
+# L1 errors (m^2) at dx = 20, 10, 5, 2.5 m, default (van Leer) face depth / first-order upwind:
+#   Ritter: 29.8, 16.0, 8.6, 4.6 (orders 0.90, 0.89, 0.89) / 42.1, 29.8, 22.9, 19.2 (0.50, 0.38, 0.26)
+#   Stoker: 37.7, 27.4, 20.0, 15.8 (orders 0.46, 0.46, 0.33) / 46.3, 35.8, 28.1, 23.9 (0.37, 0.35, 0.23)
+# On a dry bed the limited face depth converges at close to first order, as a TVD scheme does at
+# a front; the bore of the wet bed stays at about 1/2, set by the first-order momentum advection.
+@pytest.mark.parametrize("h1, name, order", [(0.0, "Ritter dry bed", 0.8), (0.1, "Stoker wet bed", 0.4)])
+def test_dam_break_converges_to_the_exact_solution(h1, name, order):
     errs = [_dam_break_error(dx, h1) for dx in (20.0, 10.0, 5.0)]
     orders = [math.log2(errs[k] / errs[k + 1]) for k in range(2)]
-    # first-order upwind on a solution with a front (Ritter) or a bore (Stoker) converges
-    # at order 1/2 to 1 in L1; measured here: about 0.4-0.5 at wave Courant 0.5. Demand a
-    # real decrease at each halving (order >= 0.25) and a small error at 5 m cells: 3 %
-    # of the 1000 m^2 of water released
-    assert all(o >= 0.25 for o in orders), (name, errs, orders)
+    # the measured orders less 0.06-0.1 (the order a halving shows moves by a few hundredths
+    # with the position of the front within its cell), and a small error at 5 m cells: 3 % of
+    # the 1000 m^2 of water released (measured 0.9 % and 2.0 %)
+    assert all(o >= order for o in orders), (name, errs, orders)
     assert errs[-1] <= 0.03 * 1000.0, (name, errs)
+
+
+def test_limited_face_depth_cuts_the_dry_bed_front_error_of_first_order_upwinding():
+    # the reason for the limiter: at 5 m cells the Ritter front's L1 error is 8.6 m^2 against
+    # 22.9 m^2 first order; demand at least a halving
+    assert _dam_break_error(5.0, 0.0) < 0.5 * _dam_break_error(5.0, 0.0, limiter="upwind")
+
+
+def test_a_face_depth_option_that_does_not_exist_is_refused_with_the_choices():
+    with pytest.raises(MineError, match="upwind, minmod, van-leer"):
+        FloodModel(straight(length=100.0), Scenario(duration=10), Settings(limiter="superbee"))
 
 
 def test_steady_uniform_flow_has_manning_normal_depth():

@@ -28,16 +28,18 @@ def test_arrival_times_and_peak_depths_converge_under_refinement():
     arr_b, peak_b = _changes(s10, s5)
     # the same nodes are reached at every resolution
     assert np.array_equal(np.isfinite(s20.arrival_time), np.isfinite(s5.arrival_time))
-    # halving the default 20 m cells moves the typical arrival time and peak depth by
-    # less than 2 % (measured: 1.2 % and 0.45 %; halving 10 m cells: 0.7 % and 0.2 %)
+    # halving the default 20 m cells moves the typical arrival time and peak depth by less
+    # than 2 % (measured: 0.70 % and 0.32 %)
     assert np.median(arr_a) < 0.02 and np.median(peak_a) < 0.02
-    # and no node's arrival by more than 5 % (measured 4.5 %, at DV700_2, which the water
-    # reaches as a slowly rising pool; it was 26 % at DV1300_2 while a node's depth was read
-    # from a face half a cell down the slope under such a pool)
-    assert arr_a.max() < 0.05
-    # a first-order scheme halves its error with dx: the second halving must change the
-    # answers clearly less than the first (measured ratios ~0.5-0.6); the largest changes
-    # are at dead-end heading faces, which water reaches as a creeping film
+    # but not every node's: the largest arrival change is 3.5 % (DH700W3_2, a dead-end
+    # heading the water reaches after an hour; 7 of the 39 nodes reached move by 2-3.5 %,
+    # 4.5 % before the limited face depth). Guard the measured value with 0.5 % of room.
+    assert arr_a.max() < 0.04
+    # halving 10 m cells moves every node's arrival and peak depth by less than 2 %
+    # (measured: largest 1.74 % and 0.79 %; median 0.39 % and 0.10 %)
+    assert arr_b.max() < 0.02 and peak_b.max() < 0.02
+    # the second halving changes the answers clearly less than the first (measured ratios
+    # 0.3-0.6): the scheme converges
     assert np.median(arr_b) < 0.75 * np.median(arr_a)
     assert arr_b.max() < 0.75 * arr_a.max()
     assert peak_b.max() < 0.75 * peak_a.max()

@@ -1,12 +1,13 @@
 """Hard cases: the network solver must neither blow up nor make a NaN, and must conserve
 water, where flows are violent, tiny, stiff or switching."""
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from mines import CrossSection, Hydrograph, Inrush, Mine, Node, Pump, Roadway, StorageCurve
-from floodnet.model import FloodModel, Scenario, Settings
+from floodnet.model import LIMITERS, FloodModel, Scenario, Settings
 
 from floodnet_cases import straight
 
@@ -14,7 +15,14 @@ ARCH = CrossSection("arch", 4.0, 3.5)
 RECT = CrossSection("rectangle", 4.0, 3.0)
 
 
-def _run_and_check(mine, duration, report=None, settings=None):
+@pytest.fixture(params=LIMITERS)
+def limiter(request):
+    """Every hard case under every face-depth option: an option that blows up is a defect."""
+    return request.param
+
+
+def _run_and_check(mine, duration, report=None, settings=None, *, limiter):
+    settings = dataclasses.replace(settings or Settings(), limiter=limiter)
     fm = FloodModel(mine, Scenario(duration=duration, report_interval=report or duration / 10), settings)
     res = fm.run()
     levels = res.series("node_level")
@@ -25,9 +33,9 @@ def _run_and_check(mine, duration, report=None, settings=None):
     return fm, res
 
 
-def test_twenty_cubic_metres_per_second_onto_a_dry_thirty_percent_incline():
+def test_twenty_cubic_metres_per_second_onto_a_dry_thirty_percent_incline(limiter):
     m = straight(length=300.0, slope=0.30, width=4.0, height=3.5, n=0.03, inflow=20.0, outlet=True, pieces=3)
-    fm, res = _run_and_check(m, 1200.0)
+    fm, res = _run_and_check(m, 1200.0, limiter=limiter)
     # supercritical on the incline: the water reaches the foot within a couple of minutes
     assert res.summary.arrival_time[res.mesh.node_id.index("J2")] < 120.0
     # and, in steady state, everything that enters leaves at the foot (the incline holds little)
@@ -35,13 +43,13 @@ def test_twenty_cubic_metres_per_second_onto_a_dry_thirty_percent_incline():
     assert abs(q_out - 20.0) <= 0.05 * 20.0
 
 
-def test_water_falling_down_a_300_m_shaft_into_a_dry_roadway():
+def test_water_falling_down_a_300_m_shaft_into_a_dry_roadway(limiter):
     m = Mine("shaft", source="<test shaft>")
     m.nodes += [Node("TOP", 0, 0, 300.0), Node("BOT", 0, 0, 0.0), Node("E", 500.0, 0, -1.0, "outlet")]
     m.roadways += [Roadway("SH", "BOT", "TOP", CrossSection("circle", 5.0, 5.0), manning_n=0.015),
                    Roadway("R", "BOT", "E", ARCH, manning_n=0.025)]
     m.inrushes.append(Inrush("TOP", Hydrograph("constant", rate=2.0)))
-    fm, res = _run_and_check(m, 1800.0)
+    fm, res = _run_and_check(m, 1800.0, limiter=limiter)
     ids = res.mesh.node_id
     assert res.summary.arrival_time[ids.index("BOT")] < 300.0
     assert np.isfinite(res.summary.arrival_time[ids.index("E")])
@@ -49,7 +57,7 @@ def test_water_falling_down_a_300_m_shaft_into_a_dry_roadway():
     assert res.series("node_level")[-1, ids.index("BOT")] < 5.0
 
 
-def test_fifty_roadways_meeting_at_one_node():
+def test_fifty_roadways_meeting_at_one_node(limiter):
     m = Mine("star", source="<test star>")
     m.nodes.append(Node("C", 0.0, 0.0, 0.0))
     for k in range(50):
@@ -57,17 +65,17 @@ def test_fifty_roadways_meeting_at_one_node():
         m.nodes.append(Node(f"E{k}", 150 * math.cos(a), 150 * math.sin(a), -0.02 * k))
         m.roadways.append(Roadway(f"R{k}", "C", f"E{k}", RECT, manning_n=0.025))
     m.inrushes.append(Inrush("C", Hydrograph("constant", rate=5.0)))
-    fm, res = _run_and_check(m, 3600.0)
+    fm, res = _run_and_check(m, 3600.0, limiter=limiter)
     # every arm is reached, the lower ones (larger k) first on average
     arr = res.summary.arrival_time[1:]
     assert np.all(np.isfinite(arr))
     assert np.mean(arr[25:]) <= np.mean(arr[:25])
 
 
-def test_a_one_millimetre_film():
+def test_a_one_millimetre_film(limiter):
     # 2e-4 m3/s on a 1 % slope in a 4 m roadway: Manning normal depth about 1 mm
     m = straight(length=200.0, slope=0.01, width=4.0, height=3.0, n=0.02, inflow=2e-4, outlet=True, pieces=2)
-    fm, res = _run_and_check(m, 3 * 3600.0)
+    fm, res = _run_and_check(m, 3 * 3600.0, limiter=limiter)
     d = res.series("node_depth")[-1, res.mesh.node_id.index("J1")]
     assert 0.0005 < d < 0.003
     # the film creeps at about 5 cm/s, so it reaches the outlet after roughly an hour
@@ -75,12 +83,12 @@ def test_a_one_millimetre_film():
     assert fm.outflow_volume > 0.5 * fm.inflow_volume
 
 
-def test_a_one_metre_roadway_beside_a_two_kilometre_one():
+def test_a_one_metre_roadway_beside_a_two_kilometre_one(limiter):
     m = Mine("short-long", source="<test short-long>")
     m.nodes += [Node("A", 0, 0, 0.0), Node("B", 1.0, 0, -0.001), Node("C", 2001.0, 0, -4.0, "outlet")]
     m.roadways += [Roadway("SHORT", "A", "B", RECT, manning_n=0.02), Roadway("LONG", "B", "C", RECT, manning_n=0.02)]
     m.inrushes.append(Inrush("A", Hydrograph("constant", rate=1.0)))
-    fm, res = _run_and_check(m, 7200.0)
+    fm, res = _run_and_check(m, 7200.0, limiter=limiter)
     assert np.isfinite(res.summary.arrival_time[res.mesh.node_id.index("C")])
     # the short roadway must not force tiny steps: the run takes a sensible number of them
     assert fm.steps < 20000
@@ -97,10 +105,10 @@ def _sump_with_pump():
     return m
 
 
-def test_a_pump_switching_on_and_off():
+def test_a_pump_switching_on_and_off(limiter):
     # 0.1 m3/s into a sump whose pump lifts 0.25 m3/s between 2 m (on) and 0.5 m (off)
     m = _sump_with_pump()
-    fm, res = _run_and_check(m, 6 * 3600.0, report=60.0)
+    fm, res = _run_and_check(m, 6 * 3600.0, report=60.0, limiter=limiter)
     depth = res.series("node_depth")[:, res.mesh.node_id.index("S")]
     # the sump cycles between the pump's levels: several crossings of both
     late = depth[len(depth) // 3:]
@@ -110,21 +118,21 @@ def test_a_pump_switching_on_and_off():
     assert fm.outflow_volume > 0.5 * fm.inflow_volume
 
 
-def test_inflow_stopping_and_the_network_draining_to_dry():
+def test_inflow_stopping_and_the_network_draining_to_dry(limiter):
     m = straight(length=600.0, slope=0.02, width=4.0, height=3.0, n=0.025, outlet=True, pieces=3)
     m.inrushes.append(Inrush("A", Hydrograph("constant", rate=3.0, stop_time=600.0)))
-    fm, res = _run_and_check(m, 6 * 3600.0)
+    fm, res = _run_and_check(m, 6 * 3600.0, limiter=limiter)
     # a monotone slope to a free outfall holds nothing once the inflow has stopped;
     # what remains after 6 h is a film of less than 1 % of the inflow
     assert fm.storage_volume() < 0.01 * fm.inflow_volume
     assert res.series("node_depth")[-1].max() < 0.01
 
 
-def test_a_pump_that_fails_stays_off_and_the_sump_fills():
+def test_a_pump_that_fails_stays_off_and_the_sump_fills(limiter):
     # the sump of the switching test; its pump fails after 2 h: from then on nothing is
     # pumped, nothing else leaves (no outlet), so the mine stores all that flows in
     m = _sump_with_pump()
-    fm = FloodModel(m, Scenario(duration=4 * 3600.0, report_interval=600.0))
+    fm = FloodModel(m, Scenario(duration=4 * 3600.0, report_interval=600.0), Settings(limiter=limiter))
     fm.advance_to(7200.0)
     pumped = fm.outflow_volume
     assert pumped > 0.0, "the pump must have run before it fails for this test to mean anything"
