@@ -513,8 +513,10 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
                 _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, upred, cf, df, advect)
 
     # --- sources: inrush volumes over [t, t + dt], pumps
-    for v in range(n_nodes):
-        node_src[v] = 0.0
+    # (only source nodes ever hold a source: the passes over every node that dry parts of
+    # the mine would cost are left out here and below)
+    for k in range(len(s_node)):
+        node_src[s_node[k]] = 0.0
     for k in range(len(s_node)):
         vol = hydrograph_volume(s_kind[k], s_rate[k], s_ramp[k], s_tau[k], s_stop[k],
                                 s_tt[s_t0[k]:s_t1[k]], s_qq[s_t0[k]:s_t1[k]], t, t + dt)
@@ -538,8 +540,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     # from the cells beside them, and on the 10,000-roadway mine that limit alone set
     # 98 % of the steps (4x as many as without it) while the demo's errors against the
     # refined reference were no smaller with it (benchmarks/floodnet_bench.py)
-    for v in range(nv):
-        outv[v] = 0.0
+    _zero_active(outv, r_list, r_cell0, r_ncell, r_from, r_to)
     for kk in range(nrl):
         rd = r_list[kk]
         f0 = r_face0[rd]
@@ -557,9 +558,10 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
                 dt_v = 2.0 * courant * V[i] / outv[i]
                 lim = i
     vfull = net[6]
-    for v in range(n_nodes):
+    for k in range(len(s_node)):
         # a dry node filled by an inrush: at most `courant` of its closed volume per step,
         # since its faces only open once it holds water
+        v = s_node[k]
         if node_src[v] > 0.0 and vfull[v] < 1e300:
             rate = node_src[v] / dt
             if courant * vfull[v] / rate < dt_v:
@@ -569,8 +571,8 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
         # shrink the step and redo the sources for it
         scale = dt_v / dt
         dt = dt_v
-        for v in range(n_nodes):
-            node_src[v] = 0.0
+        for k in range(len(s_node)):
+            node_src[s_node[k]] = 0.0
         for k in range(len(s_node)):
             vol = hydrograph_volume(s_kind[k], s_rate[k], s_ramp[k], s_tau[k], s_stop[k],
                                     s_tt[s_t0[k]:s_t1[k]], s_qq[s_t0[k]:s_t1[k]], t, t + dt)
@@ -584,8 +586,9 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
                                            advect)
 
     # --- positivity: explicit outflows from a volume cannot exceed what it holds
-    for v in range(nv):
-        outv[v] = 0.0
+    _zero_active(outv, r_list, r_cell0, r_ncell, r_from, r_to)
+    for k in range(len(p_node)):
+        outv[p_node[k]] = 0.0
     for kk in range(nrl):
         rd = r_list[kk]
         f0 = r_face0[rd]
@@ -618,6 +621,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             b[i] = V[i]
     for v in range(n_nodes):
         b[v] = V[v] + node_src[v]
+        in_list[v] = False
     for k in range(len(p_node)):
         b[p_node[k]] -= dt * p_q[k]
         if p_to[k] >= 0:
@@ -631,8 +635,6 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             b[fL[f]] -= c
             b[fR[f]] += c
     # active node list: unknown nodes that hold or receive water or touch an active roadway
-    for v in range(n_nodes):
-        in_list[v] = False
     nnl = 0
     for kk in range(nrl):
         rd = r_list[kk]
@@ -651,10 +653,10 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     # --- nested Newton (Casulli & Zanolli 2012) for V(eta) + T eta = b
     # warm start first (cheap where surcharged volumes change little); if that fails, the
     # cold start, whose convergence Casulli & Zanolli prove, from the same old levels
-    status = _nested_newton(net, topo, st, wk, r_list, nlist, tol, acc[6:], True)
+    status = _nested_newton(net, topo, st, wk, r_list, nlist, tol, acc[6:], True, s_node)
     if status >= 0:
         acc[8] += 1.0
-        status = _nested_newton(net, topo, st, wk, r_list, nlist, tol, acc[6:], False)
+        status = _nested_newton(net, topo, st, wk, r_list, nlist, tol, acc[6:], False, s_node)
     if status >= 0:
         return ERR_NEWTON, dt, status
 
@@ -681,7 +683,8 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
         outv[v] = V[v] + node_src[v]
         _add_kahan(acc, 0, node_src[v])
         node_in[v] += node_src[v]
-    for v in range(n_nodes):
+    for k in range(len(s_node)):
+        v = s_node[k]
         if not in_list[v] and node_src[v] > 0.0 and is_unknown[v]:
             outv[v] = V[v] + node_src[v]
     for k in range(len(p_node)):
@@ -740,7 +743,8 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     for k in range(nnl):
         v = nlist[k]
         _commit(v, outv[v], V, eta, etak, vz0, acc)
-    for v in range(n_nodes):
+    for k in range(len(s_node)):
+        v = s_node[k]
         if not in_list[v] and node_src[v] > 0.0 and is_unknown[v]:
             _commit(v, outv[v], V, eta, etak, vz0, acc)
     for kk in range(nrl):
@@ -750,6 +754,19 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             if not math.isfinite(eta[i]):
                 return ERR_NAN, dt, i
     return OK, dt, lim
+
+
+@jit
+def _zero_active(x, r_list, r_cell0, r_ncell, r_from, r_to):
+    """x = 0 in the cells of the active roadways and at their end nodes (what the faces of
+    the active roadways touch), leaving the rest of the mine alone."""
+    for kk in range(len(r_list)):
+        rd = r_list[kk]
+        c0 = r_cell0[rd]
+        for i in range(c0, c0 + r_ncell[rd]):
+            x[i] = 0.0
+        x[r_from[rd]] = 0.0
+        x[r_to[rd]] = 0.0
 
 
 @nb.njit(cache=True, inline='always')
@@ -849,7 +866,7 @@ DG_MIN = 1e-9   # m^2: keeps the Jacobian regular where a volume is dry and unco
 
 
 @jit
-def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm):
+def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm, src_nodes):
     """Solve V(eta) + T eta = b. Returns -1 on success, else the volume that failed.
 
     Outer iterations linearise the concave part V2 of V = V1 - V2 at eta^k; inner
@@ -873,9 +890,16 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm):
     (b, Dg, Fres, delta, etak, V2k, P2k, outv, r_list_buf, n_list_buf, in_list) = wk[1]
     nrl = len(r_list)
     nnl = len(nlist)
-    # boundary (and idle) nodes enter the face sums with their own level
-    for v in range(n_nodes):
-        etak[v] = eta[v]
+    # boundary (and idle) nodes enter the face sums with their own level; the nodes read
+    # are the ends of the active roadways, the listed nodes and the source nodes
+    for kk in range(nrl):
+        rd = r_list[kk]
+        etak[r_from[rd]] = eta[r_from[rd]]
+        etak[r_to[rd]] = eta[r_to[rd]]
+    for k in range(nnl):
+        etak[nlist[k]] = eta[nlist[k]]
+    for k in range(len(src_nodes)):
+        etak[src_nodes[k]] = eta[src_nodes[k]]
     # the outer iteration starts below every peak, where V2 = 0 (monotone convergence);
     # the inner Newton starts from the old levels, a good guess
     for kk in range(nrl):
@@ -1101,8 +1125,10 @@ def _hazard_crossing(t0, dt, h_old, h_new):
 
 
 @jit
-def update_hazards(t0, dt, net, st, hz, thr):
-    """Per-step hazard bookkeeping: first arrival, impassable, max depth, roadway full."""
+def update_hazards(t0, dt, net, st, hz, thr, in_list):
+    """Per-step hazard bookkeeping: first arrival, impassable, max depth, roadway full.
+    ``in_list``: the step's listed nodes (unknowns that hold water or touch an active
+    roadway); no other node but a free outfall can have water or a hazard to update."""
     vkind = net[0][0]
     node_z = net[5]
     (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
@@ -1117,14 +1143,11 @@ def update_hazards(t0, dt, net, st, hz, thr):
     for v in range(n_nodes):
         if vkind[v] == FIXED:
             continue
-        if V[v] <= 0.0 and d_old[v] == 0.0 and vkind[v] != FREE:
-            touched = False
-            for k in range(ptr[v], ptr[v + 1]):
-                if mode[adj[k]] != 0:
-                    touched = True
-                    break
-            if not touched:
-                continue
+        # (a node beside a wet face is an end of an active roadway, so listed: walking
+        # every dry node's faces here cost ~20 ns a node a step, most of what the dry part
+        # of a large mine cost)
+        if not in_list[v] and d_old[v] == 0.0 and vkind[v] != FREE:
+            continue
         d = node_water_depth(v, net, eta, Af, mode, Q)
         if d > maxdepth[v]:
             maxdepth[v] = d
@@ -1172,7 +1195,7 @@ def advance(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc, hz, thr, m
             return status, t, dt, steps, where
         if dt < prm[5] and t_end - t > prm[5]:
             return ERR_DT, t, dt, steps, where
-        update_hazards(t, dt, net, st, hz, thr)
+        update_hazards(t, dt, net, st, hz, thr, wk[1][10])
         t += dt
         if t_end - t < 1e-9 * max(1.0, abs(t_end)):
             t = t_end
