@@ -7,13 +7,13 @@ What it measures and how (the numbers land in docs/benchmarks.md, section "flood
 docs/floodnet_speed_error.png):
 
 1. Wall time for 24 h of flooding (each mine's own inrush) with floodnet's default settings
-   (Saint-Venant, dx = 20 m): the demo mine and mines.synthetic(n, 0) of n = 1,000, 10,000
+   (Saint-Venant, van Leer face depth, dx = Settings.dx, 12 m): the demo mine and mines.synthetic(n, 0) of n = 1,000, 10,000
    (and, with --big, 100,000) roadways. The Numba kernels are compiled by a warm-up run
    first; its time is reported, not counted. Each case is built (FloodModel(), reported
    apart) and run (FloodModel.run(), reports every hour) --repeats times (default 3) and the
    median is taken; 10,000 and 100,000 roadways are run once (--repeats-large).
 2. The same networks exported with write_inp (DYNWAVE, variable step 0.75, routing step
-   capped at 1 s, SLOT surcharge, conduits split at the floodnet cell spacing, 20 m, so
+   capped at 1 s, SLOT surcharge, conduits split at the floodnet cell spacing, 12 m, so
    both models resolve the roadways alike) and run through swmm-toolkit. SWMM's routing
    step cannot be raised: at 2 s and above it blows up on the demo mine (continuity error
    of millions of %). SWMM steps every conduit, dry or wet, at that 1 s cap, so its cost
@@ -25,7 +25,7 @@ docs/floodnet_speed_error.png):
 3. Error against wall time on the demo mine for --error-duration (default 2 h: the
    reference costs ~100x a default run): both schemes ("saint-venant" = advection on,
    "local-inertial" = off) with the default van Leer face depth, and Saint-Venant with the
-   first-order upwind face depth, at dx = 40, 28, 20, 14, 10, 7, 6, 5 m (--error-dx), and
+   first-order upwind face depth, at dx = 40, 28, 20, 14, 12, 10, 7, 6, 5 m (--error-dx), and
    SWMM (conduits split at 20 m, and unsplit), each against a refined floodnet reference
    (default settings at dx = 1.25 m (--ref-dx), a quarter of the finest run's, wave_courant
    0.5). Errors over every node the reference reaches (depth >= 5 cm): arrival time
@@ -62,6 +62,7 @@ from mines.formats.swmm_run import run_swmm  # noqa: E402
 
 DAY = 86400.0
 ARRIVAL = 0.05          # m, arrival depth
+DX = Settings().dx      # m, floodnet's default cell length: SWMM's conduits are split at it
 SECTION = "## floodnet"
 
 
@@ -212,9 +213,9 @@ def section_text(facts, load0, load1, total_s, warm_s, speed_rows, err_rows, ref
              f"for this machine. The whole run took {total_s / 60:.1f} min; compiling "
              f"the kernels (warm-up, not counted) {warm_s:.0f} s.")
     L.append("")
-    L.append("**How.** floodnet: default settings (Saint-Venant, van Leer face depth, dx = 20 m), each mine's own inrush, "
+    L.append(f"**How.** floodnet: default settings (Saint-Venant, van Leer face depth, dx = {DX:g} m), each mine's own inrush, "
              "reports every hour; *run* is `FloodModel.run()` (median of the repeats shown), *build* is "
-             "`FloodModel()`. SWMM 5.2 through swmm-toolkit: `write_inp` with conduits split at 20 m (the "
+             f"`FloodModel()`. SWMM 5.2 through swmm-toolkit: `write_inp` with conduits split at {DX:g} m (the "
              "floodnet cell spacing), DYNWAVE, variable step 0.75 capped at 1 s (at 2 s SWMM blows up on the "
              "demo mine), SLOT surcharge; *wall* is its open/run/close. SWMM steps every conduit at the 1 s "
              f"cap whether dry or wet, so its cost per simulated hour is constant: the synthetic mines ran a "
@@ -309,7 +310,7 @@ def main(argv=None):
     ap.add_argument("--error-duration", type=float, default=7200.0, help="s of the speed/error study")
     ap.add_argument("--duration", type=float, default=DAY, help="s of flooding timed (24 h)")
     ap.add_argument("--ref-dx", type=float, default=1.25, help="m; cell spacing of the error study's reference")
-    ap.add_argument("--error-dx", type=float, nargs="+", default=[40.0, 28.0, 20.0, 14.0, 10.0, 7.0, 6.0, 5.0],
+    ap.add_argument("--error-dx", type=float, nargs="+", default=[40.0, 28.0, 20.0, 14.0, 12.0, 10.0, 7.0, 6.0, 5.0],
                     help="m; cell spacings of the error study")
     ap.add_argument("--no-docs", action="store_true", help="print only; leave docs/ alone")
     args = ap.parse_args(argv)
@@ -352,14 +353,14 @@ def main(argv=None):
             run_txt = f"{run_med:.2f}" + (f" ({', '.join(f'{r.run_s:.1f}' for r in runs)})" if reps > 1 else "")
         # SWMM
         if name == "demo":
-            sw = swmm_run(m, args.duration, 20.0)
-            sw2 = swmm_run(m, 7200.0, 20.0)
+            sw = swmm_run(m, args.duration, DX)
+            sw2 = swmm_run(m, 7200.0, DX)
             scale_check = (sw2.wall_s * args.duration / 7200.0, sw.wall_s)
             sw_wall = sw.wall_s
             sw_txt = f"{sw.wall_s:.1f}"
             log(f"SWMM demo 24 h {sw.wall_s:.1f} s (2 h: {sw2.wall_s:.1f} s), continuity {sw.continuity_pct} %")
         else:
-            sw = swmm_run(m, args.swmm_window, 20.0)
+            sw = swmm_run(m, args.swmm_window, DX)
             sw_wall = sw.wall_s * args.duration / args.swmm_window
             sw_txt = f"{sw_wall:.0f} ({args.swmm_window / 60:.0f} min: {sw.wall_s:.1f} s, scaled)"
             log(f"SWMM {name} {args.swmm_window:.0f} s window: {sw.wall_s:.1f} s -> {sw_wall:.0f} s for 24 h, "

@@ -37,6 +37,7 @@ from typing import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
+from floodnet.model import Settings
 from mines import Hydrograph, Inrush, Mine, MineError
 
 QUANTILES = (0.1, 0.5, 0.9)   # the arrival-time quantiles written (P10, P50, P90)
@@ -206,7 +207,7 @@ class RunSetup:
     report_interval: float             # s
     flood_depth: float = 0.5           # m: "flooded" from this depth
     arrival_depth: float = 0.05        # m: water "arrives" at this depth
-    dx: float = 20.0                   # m
+    dx: float = Settings.dx            # m (floodnet's default cell length)
     scheme: str = "saint-venant"       # or "local-inertial"
 
     def report_times(self) -> np.ndarray:

@@ -25,6 +25,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from floodnet.model import Settings
 from mines import MineError
 
 from . import ensemble as E
@@ -313,7 +314,7 @@ def check_plot_path(path: str) -> Path:
               help="Depth (m) from which a node counts as flooded.")
 @click.option("--arrival-depth", type=float, default=0.05, show_default=True,
               help="Depth (m) that counts as water arriving (arrival-time quantiles).")
-@click.option("--dx", type=float, default=20.0, show_default=True, help="Cell length along roadways (m).")
+@click.option("--dx", type=float, default=Settings.dx, show_default=True, help="Cell length along roadways (m).")
 @click.option("--scheme", type=click.Choice(["saint-venant", "local-inertial"]), default="saint-venant",
               show_default=True)
 @click.option("-o", "--output", default=None, metavar="PATH.nc", help="Write the probabilities (NetCDF) here.")
@@ -347,7 +348,7 @@ def ensemble(mine, samples, seed, scheduler, workers, connect_timeout, duration,
     timeout = _duration(connect_timeout, "--connect-timeout")
     _positive(flood_depth, "--flood-depth", "metres", "0.5")
     _positive(arrival_depth, "--arrival-depth", "metres", "0.05")
-    _positive(dx, "--dx", "metres", "20")
+    _positive(dx, "--dx", "metres", f"{Settings.dx:g}")
     if within is not None:
         _positive(within, "--within", "metres", "300")
     out_path = None

@@ -32,6 +32,8 @@ from pathlib import Path
 import click
 import numpy as np
 
+from floodnet.model import Settings
+
 from .cli_errors import BadInput, RunFailed, reported_errors
 from .units import ACCEPTED, format_clock, format_duration, parse_duration
 
@@ -591,7 +593,7 @@ def _load_mine(spec: str):
               help="Depth (m) at which a place is impassable on foot.")
 @click.option("--impassable-dv", type=float, default=0.6, show_default=True,
               help="Depth x speed (m2/s) at which a place is impassable on foot.")
-@click.option("--dx", type=float, default=None, help="Cell length along roadways in m (default 20).")
+@click.option("--dx", type=float, default=None, help=f"Cell length along roadways in m (default {Settings.dx:g}).")
 @click.option("--scheme", type=click.Choice(["saint-venant", "local-inertial"]), default="saint-venant",
               show_default=True, help="Full Saint-Venant, or the faster local-inertial approximation.")
 @click.option("--no-pumps", is_flag=True, help="Run with every pump off (a power failure).")

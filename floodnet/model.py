@@ -43,7 +43,7 @@ class Settings:
     """Numerical settings. Defaults are the measured best speed/accuracy trade-off
     (docs/floodnet.md, docs/benchmarks.md)."""
 
-    dx: float = 20.0               # m, target cell length along roadways (height in shafts)
+    dx: float = 12.0               # m, target cell length along roadways (height in shafts)
     courant: float = 0.8           # advective Courant number |u| dt / dx
     wave_courant: float = 0.0      # gravity-wave Courant number for free-surface faces; 0 = unlimited (default:
                                    # on the demo mine it triples the cost for no gain, docs/floodnet.md)

@@ -1,5 +1,5 @@
 """Grid convergence of the forecast: arrival times and peak depths on the demo mine settle
-as the cells are refined (default settings otherwise)."""
+as the cells are refined from the default spacing (default settings otherwise)."""
 import numpy as np
 
 import mines
@@ -23,23 +23,19 @@ def _changes(coarse, fine):
 
 
 def test_arrival_times_and_peak_depths_converge_under_refinement():
-    s20, s10, s5 = _forecast(20.0), _forecast(10.0), _forecast(5.0)
-    arr_a, peak_a = _changes(s20, s10)
-    arr_b, peak_b = _changes(s10, s5)
+    dx = Settings().dx                      # the default, 12 m
+    s1, s2, s4 = _forecast(dx), _forecast(dx / 2), _forecast(dx / 4)
+    arr_a, peak_a = _changes(s1, s2)
+    arr_b, peak_b = _changes(s2, s4)
     # the same nodes are reached at every resolution
-    assert np.array_equal(np.isfinite(s20.arrival_time), np.isfinite(s5.arrival_time))
-    # halving the default 20 m cells moves the typical arrival time and peak depth by less
-    # than 2 % (measured: 0.70 % and 0.32 %)
-    assert np.median(arr_a) < 0.02 and np.median(peak_a) < 0.02
-    # but not every node's: the largest arrival change is 3.5 % (DH700W3_2, a dead-end
-    # heading the water reaches after an hour; 7 of the 39 nodes reached move by 2-3.5 %,
-    # 4.5 % before the limited face depth). Guard the measured value with 0.5 % of room.
-    assert arr_a.max() < 0.04
-    # halving 10 m cells moves every node's arrival and peak depth by less than 2 %
-    # (measured: largest 1.74 % and 0.79 %; median 0.39 % and 0.10 %)
-    assert arr_b.max() < 0.02 and peak_b.max() < 0.02
+    assert np.array_equal(np.isfinite(s1.arrival_time), np.isfinite(s4.arrival_time))
+    # halving the default cells moves every node's arrival time and peak depth by less than
+    # 2 % (measured over the 33 nodes reached after the first minute: largest 1.84 % and
+    # 0.91 %, median 0.42 % and 0.11 %). At 20 m cells the largest arrival change is 3.5 %
+    # (10 -> 5 m: 1.74 %), which is why the default is 12 m.
+    assert arr_a.max() < 0.02 and peak_a.max() < 0.02
     # the second halving changes the answers clearly less than the first (measured ratios
-    # 0.3-0.6): the scheme converges
+    # 0.4-0.65): the scheme converges
     assert np.median(arr_b) < 0.75 * np.median(arr_a)
     assert arr_b.max() < 0.75 * arr_a.max()
     assert peak_b.max() < 0.75 * peak_a.max()
