@@ -189,7 +189,9 @@ def run_hybrid(mine, node, points, duration, dx_sph, interval, mode="online", ca
 
 
 # ---------------------------------------------------------------------- full 3D
-def run_full3d(mine, node, points, duration, dx_sph):
+def full3d_layout(mine, node, dx_sph):
+    """(piece, layout, scheme) of full-3D SPH over the whole scene: the roadway piece at
+    ``node`` with every stub as long as its roadway, starting dry, free outlets."""
     from coupling import detail
     from mines.pieces import build_piece
     from sph import schemes
@@ -203,6 +205,12 @@ def run_full3d(mine, node, points, duration, dx_sph):
     scheme = schemes.get("stable")
     lay = detail.layout(pc, dx_sph, scheme, outlets="free")
     lay.start_fluid = np.zeros((0, 3))
+    return pc, lay, scheme
+
+
+def run_full3d(mine, node, points, duration, dx_sph):
+    from coupling import detail
+    pc, lay, scheme = full3d_layout(mine, node, dx_sph)
     sim = detail.build_simulation(lay, scheme)
     k_of = {s.roadway: k for k, s in enumerate(pc.stubs)}
     sections = []

@@ -21,7 +21,6 @@ Run: python benchmarks/repro_sph_fork_floor_burst.py [--dx 0.25] [--t-end 70]
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from pathlib import Path
@@ -29,28 +28,18 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import mines  # noqa: E402
 from coupling import detail  # noqa: E402
-from mines.pieces import build_piece  # noqa: E402
-from sph import schemes  # noqa: E402
+from hybrid_study import full3d_layout  # noqa: E402
 from sph.particles import FLUID  # noqa: E402
 from sph.simulation import SimulationUnstable  # noqa: E402
 
 
 def fork_full3d(dx: float):
-    """The fork's full-3D layout and simulation, as benchmarks/hybrid_study.py builds it."""
-    mine, node = mines.load("scene_fork"), "FORK"
-    idx = mine.node_index()
-    plan = {}
-    for r in mine.roadways:
-        if node in (r.from_node, r.to_node):
-            a, b = mine.nodes[idx[r.from_node]], mine.nodes[idx[r.to_node]]
-            plan[r.id] = math.hypot(a.x - b.x, a.y - b.y)
-    piece = build_piece(mine, node, stub_lengths=plan)
-    scheme = schemes.get("stable")
-    lay = detail.layout(piece, dx, scheme, outlets="free")
-    lay.start_fluid = np.zeros((0, 3))
+    """The fork's full-3D layout and simulation, as benchmarks/hybrid_study.py builds them."""
+    _, lay, scheme = full3d_layout(mines.load("scene_fork"), "FORK", dx)
     return lay, detail.build_simulation(lay, scheme)
 
 
