@@ -409,7 +409,6 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     advect = prm[3] > 0.0
     tol = prm[4]
     limiter = int(prm[6])
-    nv = len(V)
     nr = len(r_cell0)
 
     # --- boundary levels
@@ -884,7 +883,6 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm, src_nodes
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
     (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
     is_unknown = topo[7]
-    n_nodes = topo[8]
     (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src) = st
     (E, Xr, Xa, Xb, cp, dinv, ndiag, nrhs, w_ab, w_ba, cz, cpv, cq, cr) = wk[0]
     (b, Dg, Fres, delta, etak, V2k, P2k, outv, r_list_buf, n_list_buf, in_list) = wk[1]
@@ -1139,7 +1137,6 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
     imp_dv = thr[2]
     n_nodes = len(d_old)
     t1 = t0 + dt
-    ptr, adj = net[3]
     for v in range(n_nodes):
         if vkind[v] == FIXED:
             continue
