@@ -84,7 +84,7 @@ def cell_at(i, pos, lo, inv_cell, nx, ny, nz):
     return cx + nx * (cy + ny * cz), bad
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def cell_of(pos, lo, inv_cell, nx, ny, nz, out):
     """Cell index of every particle into ``out``; returns the number outside the grid
     (those are clamped into the border cells)."""
@@ -322,7 +322,7 @@ def displacement2_at(i, pos, ref, kind):
     return (pos[i, 0] - ref[i, 0]) ** 2 + (pos[i, 1] - ref[i, 1]) ** 2 + (pos[i, 2] - ref[i, 2]) ** 2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def max_displacement(pos, ref, kind):
     """Largest distance a moving particle has travelled since ``ref``."""
     m = 0.0

@@ -317,7 +317,7 @@ def summation_density(pos, m, kind, rho, p, kid, rc, dim, rho0, c0, eos_id, p_fl
                              nbr_off, nbr)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def eos_update(rho, kind, p, eos_id, rho0, c0, p_floor):
     for i in range(rho.shape[0]):
         eos_at(i, rho, kind, p, eos_id, rho0, c0, p_floor)
@@ -362,7 +362,7 @@ def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta,
                         dc, hyd, nbr_off, nbr)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def extrema(vel, acc, kind):
     """(max |v|, max |a|) over fluid particles."""
     vmax = 0.0
@@ -375,7 +375,7 @@ def extrema(vel, acc, kind):
     return vmax, amax
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def first_bad(pos, vel, rho, acc, kind, vlim, rho0, check_rho):
     """Index of the first fluid particle whose state is not finite, faster than
     ``vlim`` or (if ``check_rho``: continuity schemes, where the density is a state
@@ -387,26 +387,26 @@ def first_bad(pos, vel, rho, acc, kind, vlim, rho0, check_rho):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def kick(vel, acc, kind, half_dt):
     for i in range(vel.shape[0]):
         kick_at(i, vel, acc, kind, half_dt)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def kick_density(rho, drho, kind, half_dt):
     for i in range(rho.shape[0]):
         kick_density_at(i, rho, drho, kind, half_dt)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def drift(pos, vel, kind, dt):
     """Fluid and buffer particles move; fixed boundary particles do not."""
     for i in range(pos.shape[0]):
         drift_at(i, pos, vel, kind, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def energies(pos, vel, rho, m, kind, gx, gy, gz, eos_id, rho0, c0, p_floor):
     """(kinetic, potential, elastic, fluid mass) of the fluid (serial: deterministic).
     Always called with host arrays (an output-time quantity), whatever the backend."""
