@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 from sph import geometry as geo
-from sph.neighbours import cell_coords
+from sph.neighbours import CellList, Grid, cell_coords
 from sph.particles import FLUID
 from sph.simulation import Domain, Simulation
 
@@ -74,6 +74,11 @@ def _front(pos, kind, radius, min_n, cell_start, lo, inv_cell, nx, ny, nz, reach
     return best
 
 
+def _front_rule(dx, dim):
+    """(search radius, least fluid neighbours) of a particle that belongs to the water body."""
+    return 1.5 * dx, 3 if dim == 2 else 5
+
+
 def front(sim) -> float:
     """Surge-front distance from the back wall: the furthest fluid particle that
     still belongs to the water body (at least 3 fluid neighbours in 2D, 5 in
@@ -82,8 +87,19 @@ def front(sim) -> float:
     pa = sim.particles
     # the cell sort of the last list build: particles have moved < skin/2 since,
     # well inside the margin of a 1.5 dx search in cells of (rc + skin)/2
-    x = _front(pa.pos, pa.kind, 1.5 * sim.dx, 3 if sim.dim == 2 else 5, *sim.cells.args())
+    x = _front(pa.pos, pa.kind, *_front_rule(sim.dx, sim.dim), *sim.cells.args())
     return float(x + 0.5 * sim.dx)
+
+
+def front_of_positions(fluid_pos, dx, dim, lo, hi) -> float:
+    """``front`` by the same rule for bare fluid positions (n, 3) -- another code's
+    output -- inside the box (lo, hi)."""
+    radius, min_n = _front_rule(dx, dim)
+    cells = CellList(Grid.for_domain(lo, hi, radius, dim, reach=2))
+    order, _ = cells.sort(np.ascontiguousarray(fluid_pos, dtype=np.float64))
+    pos = np.ascontiguousarray(fluid_pos[order], dtype=np.float64)
+    x = _front(pos, np.full(len(pos), FLUID, dtype=np.int8), radius, min_n, *cells.args())
+    return float(x + 0.5 * dx)
 
 
 class FrontLog:
