@@ -23,8 +23,9 @@ from sph.cases import hydrostatic as hs
 from sph.io import EnergyLog
 
 
-def one(name, wall, dim, H=0.2, t_end=2.0):
-    s = schemes.get(name).with_(wall=wall)
+def one(name, wall, dim, H=0.2, t_end=2.0, **scheme_kw):
+    """One tank; ``scheme_kw`` changes further scheme parameters (e.g. ``cfl``)."""
+    s = schemes.get(name).with_(wall=wall, **scheme_kw)
     dx = H / (16 if dim == 2 else 8)
     sim = hs.setup(s, dim=dim, dx=dx, depth=H, width=H)
     log = EnergyLog(0.05)

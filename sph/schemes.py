@@ -88,10 +88,14 @@ def paper() -> Scheme:
 
 
 def stable() -> Scheme:
+    """cfl = 0.4 (Monaghan's value for the leap-frog): in ``benchmarks/sph_time_step.py``
+    the dam break, both hydrostatic tanks and the roadway dip run identically (front and
+    pressure errors within 0.1 %) from cfl 0.1 to 1.3 and go unstable at 1.6, so 0.4 keeps
+    a factor of 4 on the first unstable value; 0.25 cost 1.6x the steps for nothing."""
     return Scheme(name="stable", kernel_density=kn.WENDLAND_C2, kernel=kn.WENDLAND_C2,
                   density=CONTINUITY, eos=eq.TAIT, pressure_gradient=eq.PG_MONAGHAN,
                   laminar=eq.LAM_NONE, mu=1.0e-3, alpha=0.02, delta=0.1,
-                  wall=wl.EQ11_ADAMI, rc_over_dx=3.0, pressure_floor=None)
+                  wall=wl.EQ11_ADAMI, rc_over_dx=3.0, pressure_floor=None, cfl=0.4)
 
 
 def get(name: str) -> Scheme:
