@@ -33,6 +33,7 @@ from sph.cases import roadway as rw
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+from _out import write_results  # noqa: E402
 from sph_hydrostatic_walls import one as hydrostatic  # noqa: E402
 from sph_vs_pysph import A, G, errors  # noqa: E402
 
@@ -85,10 +86,7 @@ def main():
              "roadway_dip_2d": roadway_dip(cfl)}
         rows.append(r)
         print(json.dumps(r), flush=True)
-    tmp = os.path.join(args.out, ".time_step.json.tmp")
-    with open(tmp, "w") as fh:
-        json.dump(rows, fh, indent=1)
-    os.replace(tmp, os.path.join(args.out, "time_step.json"))
+    data = rows
     pct = lambda v: "—" if v is None else f"{100 * v:.1f} %"  # noqa: E731
     lines = ["| cfl | dam break: steps | wall s | front err. KO / MM | hydrostatic 2D: steps | max p err. | "
              "hydrostatic 3D: steps | max p err. | roadway dip: steps | wall s | balance kg | absorbed / emitted |",
@@ -102,10 +100,7 @@ def main():
             f"{h3['steps']}{'' if h3['status'] == 'ok' else ' (' + h3['status'] + ')'} | {pct(h3['max_p_err'])} | "
             f"{w['steps']}{st(w)} | {w['wall_s']:.1f} | {w['balance_kg']:.1e} | "
             f"{'—' if w['absorbed_over_emitted'] is None else format(w['absorbed_over_emitted'], '.3f')} |")
-    text = "\n".join(lines) + "\n"
-    with open(os.path.join(args.out, "time_step.md"), "w") as fh:
-        fh.write(text)
-    print(text)
+    write_results(args.out, "time_step", data, "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

@@ -49,6 +49,7 @@ from sph.particles import FLUID
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+from _out import write_results  # noqa: E402
 from sph_dam_break_convergence import REFS_N2, ref  # noqa: E402
 
 DEFAULT_PYSPH_PYTHON = "/work/pysph-venv/bin/python"
@@ -160,10 +161,7 @@ def main():
                      "errors": errors(fr[:, 0], fr[:, 1], ts)}
                 rows.append(r)
                 print(json.dumps(r), flush=True)
-    tmp = os.path.join(args.out, ".sph_vs_pysph.json.tmp")
-    with open(tmp, "w") as fh:
-        json.dump({"machine_threads": threads, "t_end_T": args.t_end, "rows": rows}, fh, indent=1)
-    os.replace(tmp, os.path.join(args.out, "sph_vs_pysph.json"))
+    data = {"machine_threads": threads, "t_end_T": args.t_end, "rows": rows}
     lines = ["| dim | a/dx | code | particles | steps | wall s | s per simulated s | particle-steps/s | "
              "vs KO exp. | vs KO (DSPH) | vs Martin & Moyce |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -177,10 +175,7 @@ def main():
         lines.append(f"\n{a['dim']}D a/dx {a['a_over_dx']}: PySPH / mineflood wall time "
                      f"{b['wall_s'] / a['wall_s']:.2f}, particle-steps/s ratio "
                      f"{a['particle_steps_per_s'] / b['particle_steps_per_s']:.2f}")
-    text = "\n".join(lines) + "\n"
-    with open(os.path.join(args.out, "sph_vs_pysph.md"), "w") as fh:
-        fh.write(text)
-    print(text)
+    write_results(args.out, "sph_vs_pysph", data, "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

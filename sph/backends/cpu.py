@@ -23,12 +23,14 @@ Loops per force evaluation:
   (boundary and buffer), ``forces`` (fluid and buffer);
 * continuity schemes: ``eos_update``, ``wall_pressure``, ``forces``, and
   once per step ``density_rate`` (continuity + delta-SPH) with the half-step
-  velocity, before the drift (see ``sph.integrators``).
+  velocity, before the drift (see ``sph.integrators``).  The drift comes after
+  it, so it runs at the positions of the last ``forces``, which records the pairs
+  inside rc and their kernel gradients for it (``near_lists``).
 
 Besides the loops, a backend offers what ``sph.Simulation`` needs to keep the
 particle state where the backend computes (here: the host ``Particles``
 itself): ``upload``, ``download``, ``sort_by_cell``, ``build_lists``,
-``active_sets``, ``max_displacement``, ``copy``, ``reciprocal``.
+``active_sets``, ``max_displacement``, ``near_lists``, ``copy``, ``reciprocal``.
 """
 from __future__ import annotations
 
@@ -156,8 +158,15 @@ def wall_pressure_at(i, pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, e
 
 
 @njit(**BODY)
-def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, rc2, h, eta2, eps2, sk,
-              lap, avc, pg, laminar, mu, alpha, nbr_off, nbr):
+def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu,
+              alpha, nbr_off, nbr, record, near_j, near_dwr, near_n):
+    """With ``record``, the pairs inside rc are recorded in ``near_*`` (``near_lists``)
+    for ``density_rate_at``, which runs at these same positions.
+    (Numba inlines no call of more than 30 arguments, and loses the writes to a
+    tuple of arrays inlined into a parallel loop -- measured -- hence the pair
+    constants are taken here and the arrays passed one by one.)"""
+    rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
+    c = nbr_off[i]
     ki = kind[i]
     if ki != FLUID and ki != BUFFER:
         acc[i, 0] = 0.0
@@ -187,6 +196,10 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, r
             continue
         r = math.sqrt(r2)
         dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
+        if record:
+            near_j[c] = j
+            near_dwr[c] = dwr
+            c += 1
         mj = m[j]
         irj = inv_rho[j]
         du = ui - vel[j, 0]
@@ -218,12 +231,17 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, r
     acc[i, 0] = ax
     acc[i, 1] = ay
     acc[i, 2] = az
+    if record:
+        near_n[i] = c - nbr_off[i]
 
 
 @njit(**BODY)
-def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, kid, rc, rc2, eta2, eps2, sk, delta, dc, hyd,
-                    nbr_off, nbr):
-    """``dc``, ``hyd``: see ``density_rate_constants``."""
+def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, nbr_off, near_j, near_dwr,
+                    near_n):
+    """d rho_i/dt over the pairs that the last ``forces_at`` recorded in ``near``: the
+    positions have not moved since (``sph.integrators``), so the pairs inside rc and
+    their kernel gradients are those (measured: 2.5x faster than walking the Verlet
+    list again).  ``dc``, ``hyd``: see ``density_rate_constants``."""
     if kind[i] != FLUID:
         drho[i] = 0.0
         return
@@ -236,22 +254,18 @@ def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, kid, rc, rc2, eta2
     rhoi = rho[i]
     dcont = 0.0
     ddiff = 0.0
-    for k in range(nbr_off[i], nbr_off[i + 1]):
-        j = nbr[k]
+    for k in range(nbr_off[i], nbr_off[i] + near_n[i]):
+        j = near_j[k]
         dx = xi - pos[j, 0]
         dy = yi - pos[j, 1]
         dz = zi - pos[j, 2]
-        r2 = dx * dx + dy * dy + dz * dz
-        if r2 >= rc2 or r2 < eps2:
-            continue
-        r = math.sqrt(r2)
-        dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
         vj = m[j] * inv_rho[j]
         vdotx = (ui - vel[j, 0]) * dx + (vi - vel[j, 1]) * dy + (wi - vel[j, 2]) * dz
-        t = vj * dwr
+        t = vj * near_dwr[k]
         dcont += t * vdotx
         if delta > 0.0 and kind[j] == FLUID:
-            psi = (rho[j] - rhoi) - hyd * (zi - pos[j, 2])
+            r2 = dx * dx + dy * dy + dz * dz
+            psi = (rho[j] - rhoi) - hyd * dz
             ddiff -= dc * psi * t * r2 / (r2 + eta2)
     drho[i] = rhoi * dcont + ddiff
 
@@ -341,25 +355,27 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def forces(pos, vel, rho, inv_rho, p, m, kind, acc,
            gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-           active, nbr_off, nbr):
+           active, nbr_off, nbr, record, near_j, near_dwr, near_n):
     """Acceleration of fluid and buffer particles (gravity, pressure gradient,
-    artificial and laminar viscosity) -- one pass over the neighbours.
+    artificial and laminar viscosity) -- one pass over the neighbours, which with
+    ``record`` also notes the pairs inside rc in ``near_*`` (``near_lists``).
     ``inv_rho = 1/rho`` is precomputed so that the pair loop multiplies."""
-    rc2, h, eta2, eps2, sk, lap, avc = forces_constants(kid, rc, dim, alpha, c0)
+    _, _, _, _, _, lap, avc = forces_constants(kid, rc, dim, alpha, c0)
     for ii in prange(active.shape[0]):
-        forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, rc2, h, eta2, eps2,
-                  sk, lap, avc, pg, laminar, mu, alpha, nbr_off, nbr)
+        forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg,
+                  laminar, mu, alpha, nbr_off, nbr, record, near_j, near_dwr, near_n)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0,
-                 active, nbr_off, nbr):
+                 active, nbr_off, near_j, near_dwr, near_n):
     """d rho/dt of fluid particles: continuity ``rho_i sum_j V_j v_ij . grad W``
-    plus delta-SPH density diffusion over fluid neighbours (``eq.delta_term``)."""
-    rc2, eta2, eps2, sk, dc, hyd = density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
+    plus delta-SPH density diffusion over fluid neighbours (``eq.delta_term``), over
+    the pairs the last ``forces`` recorded in ``near`` (positions unchanged since)."""
+    _, eta2, _, _, dc, hyd = density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
     for ii in prange(active.shape[0]):
-        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, rc2, eta2, eps2, sk, delta,
-                        dc, hyd, nbr_off, nbr)
+        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, nbr_off,
+                        near_j, near_dwr, near_n)
 
 
 @njit(cache=True, _nrt=False)
@@ -447,6 +463,15 @@ def sort_by_cell(state, cells, on_outside):
 
 build_lists = nb.build_lists
 max_displacement = nb.max_displacement
+
+
+def near_lists(n_entries, n):
+    """Buffers for the pairs inside rc that ``forces`` records and ``density_rate``
+    walks: ``(j, (dW/dr)/r, count per particle)``, in the segments of the Verlet
+    lists (``n_entries`` long).  At least one element each, so that the arrays keep
+    their contiguous type when nothing is recorded (``near_lists(0, 0)``)."""
+    return (np.empty(max(n_entries, 1), dtype=np.int32), np.empty(max(n_entries, 1), dtype=np.float64),
+            np.zeros(max(n, 1), dtype=np.int64))
 
 
 def active_sets(kind, off):

@@ -139,21 +139,21 @@ def wall_pressure_k(pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, eos_i
 
 
 @cuda.jit
-def forces_k(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, rc2, h, eta2, eps2, sk, lap, avc,
-             pg, laminar, mu, alpha, active, nbr_off, nbr):
+def forces_k(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu, alpha,
+             active, nbr_off, nbr, record, near_j, near_dwr, near_n):
     ii = cuda.grid(1)
     if ii < active.shape[0]:
-        forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, rc2, h, eta2, eps2,
-                  sk, lap, avc, pg, laminar, mu, alpha, nbr_off, nbr)
+        forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg,
+                  laminar, mu, alpha, nbr_off, nbr, record, near_j, near_dwr, near_n)
 
 
 @cuda.jit
-def density_rate_k(pos, vel, rho, inv_rho, m, kind, drho, kid, rc, rc2, eta2, eps2, sk, delta, dc, hyd,
-                   active, nbr_off, nbr):
+def density_rate_k(pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, active, nbr_off, near_j,
+                   near_dwr, near_n):
     ii = cuda.grid(1)
     if ii < active.shape[0]:
-        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, rc2, eta2, eps2, sk, delta,
-                        dc, hyd, nbr_off, nbr)
+        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, nbr_off,
+                        near_j, near_dwr, near_n)
 
 
 @cuda.jit
@@ -620,16 +620,23 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
 
 
 def forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-           active, nbr_off, nbr):
-    rc2, h, eta2, eps2, sk, lap, avc = cpu.forces_constants(kid, rc, dim, alpha, c0)
-    _launch(forces_k, active.shape[0], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, rc2, h,
-            eta2, eps2, sk, lap, avc, pg, laminar, mu, alpha, active, nbr_off, nbr)
+           active, nbr_off, nbr, record, near_j, near_dwr, near_n):
+    _, _, _, _, _, lap, avc = cpu.forces_constants(kid, rc, dim, alpha, c0)
+    _launch(forces_k, active.shape[0], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc,
+            pg, laminar, mu, alpha, active, nbr_off, nbr, record, near_j, near_dwr, near_n)
 
 
-def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, active, nbr_off, nbr):
-    rc2, eta2, eps2, sk, dc, hyd = cpu.density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
-    _launch(density_rate_k, active.shape[0], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, rc2, eta2, eps2,
-            sk, delta, dc, hyd, active, nbr_off, nbr)
+def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, active, nbr_off, near_j,
+                 near_dwr, near_n):
+    _, eta2, _, _, dc, hyd = cpu.density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
+    _launch(density_rate_k, active.shape[0], pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, active,
+            nbr_off, near_j, near_dwr, near_n)
+
+
+def near_lists(n_entries, n):
+    """``cpu.near_lists`` in device memory."""
+    return (cuda.device_array(max(n_entries, 1), dtype=np.int32), cuda.device_array(max(n_entries, 1),
+            dtype=np.float64), _zeros(max(n, 1), np.int64))
 
 
 def extrema(vel, acc, kind):
@@ -682,14 +689,14 @@ def signatures():
     f8, i8, b1 = t.float64, t.int64, t.boolean
     A, P, K, I, N = t.float64[::1], t.float64[:, ::1], t.int8[::1], t.int64[::1], t.int32[::1]
     lists = (I, I, N)   # active, nbr_off, nbr
+    near = (N, A, I)    # near_j, near_dwr, near_n
     grid = (I, A, f8, i8, i8, i8, i8)   # cell_start, lo, inv_cell, nx, ny, nz, reach
     return {
         "summation_density_k": [(P, A, K, A, A, i8, f8, f8, f8, f8, f8, i8, f8) + lists],
         "eos_k": [(A, K, A, i8, f8, f8, f8)],
         "wall_pressure_k": [(P, A, A, K, f8, f8, f8, i8, i8, f8, f8, f8, i8, f8, f8) + lists],
-        "forces_k": [(P, P, A, A, A, A, K, P, f8, f8, f8, i8, f8, f8, f8, f8, f8, f8, f8, f8,
-                      i8, i8, f8, f8) + lists],
-        "density_rate_k": [(P, P, A, A, A, K, A, i8, f8, f8, f8, f8, f8, f8, f8, f8) + lists],
+        "forces_k": [(P, P, A, A, A, A, K, P, f8, f8, f8, i8, f8, i8, f8, f8, i8, i8, f8, f8) + lists + (b1,) + near],
+        "density_rate_k": [(P, P, A, A, A, K, A, f8, f8, f8, f8, I, I, N, A, I)],
         "extrema_k": [(P, P, K, A)],
         "first_bad_k": [(P, P, A, P, K, f8, f8, b1, I)],
         "kick_k": [(P, P, K, f8)],
