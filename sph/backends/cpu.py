@@ -48,6 +48,9 @@ from sph.particles import BOUNDARY, BUFFER, FLUID
 NAME = "cpu"
 #: the particle state lives in host memory: ``Simulation.particles`` is the state
 RESIDENT = False
+#: the force pass records the pairs inside rc for the continuity pass (``near_lists``):
+#: here the pair loops are bound by latency and arithmetic, not by bytes
+RECORD_NEAR = True
 
 #: floating-point relaxations for the pair loops: reciprocals, contraction
 #: (FMA), reassociation, approximate functions, no signed zeros -- but *not*
@@ -236,15 +239,30 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
 
 
 @njit(**BODY)
-def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, nbr_off, near_j, near_dwr,
-                    near_n):
-    """d rho_i/dt over the pairs that the last ``forces_at`` recorded in ``near``: the
-    positions have not moved since (``sph.integrators``), so the pairs inside rc and
-    their kernel gradients are those (measured: 2.5x faster than walking the Verlet
-    list again).  ``dc``, ``hyd``: see ``density_rate_constants``."""
+def density_rate_pair(t, vdotx, fluid_j, delta, dc, hyd, rhoi, rhoj, dz, r2, eta2):
+    """What neighbour j adds to d rho_i/dt: ``(continuity, diffusion)``, the first to be
+    multiplied by rho_i.  ``t = V_j (dW/dr)/r``, ``dz = z_i - z_j``; the delta-SPH term
+    (``eq.delta_term`` with ``dc``, ``hyd`` of ``density_rate_constants``) over fluid
+    neighbours only."""
+    ddiff = 0.0
+    if delta > 0.0 and fluid_j:
+        psi = (rhoj - rhoi) - hyd * dz
+        ddiff = -dc * psi * t * r2 / (r2 + eta2)
+    return t * vdotx, ddiff
+
+
+@njit(**BODY)
+def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, nbr_off, nbr,
+                    use_near, near_j, near_dwr, near_n):
+    """d rho_i/dt.  With ``use_near``, over the pairs that the last ``forces_at`` recorded
+    in ``near_*``: the positions have not moved since (``sph.integrators``), so the pairs
+    inside rc and their kernel gradients are those (on the CPU 2.5x faster than walking
+    the Verlet list again; the CUDA backend, bound by bytes rather than by arithmetic,
+    walks the list).  ``dc``, ``hyd``: see ``density_rate_constants``."""
     if kind[i] != FLUID:
         drho[i] = 0.0
         return
+    rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
     xi = pos[i, 0]
     yi = pos[i, 1]
     zi = pos[i, 2]
@@ -254,19 +272,33 @@ def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, h
     rhoi = rho[i]
     dcont = 0.0
     ddiff = 0.0
-    for k in range(nbr_off[i], nbr_off[i] + near_n[i]):
-        j = near_j[k]
-        dx = xi - pos[j, 0]
-        dy = yi - pos[j, 1]
-        dz = zi - pos[j, 2]
-        vj = m[j] * inv_rho[j]
-        vdotx = (ui - vel[j, 0]) * dx + (vi - vel[j, 1]) * dy + (wi - vel[j, 2]) * dz
-        t = vj * near_dwr[k]
-        dcont += t * vdotx
-        if delta > 0.0 and kind[j] == FLUID:
+    if use_near:
+        for k in range(nbr_off[i], nbr_off[i] + near_n[i]):
+            j = near_j[k]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = zi - pos[j, 2]
+            vdotx = (ui - vel[j, 0]) * dx + (vi - vel[j, 1]) * dy + (wi - vel[j, 2]) * dz
+            c, d = density_rate_pair(m[j] * inv_rho[j] * near_dwr[k], vdotx, kind[j] == FLUID, delta, dc, hyd,
+                                     rhoi, rho[j], dz, dx * dx + dy * dy + dz * dz, eta2)
+            dcont += c
+            ddiff += d
+    else:
+        for k in range(nbr_off[i], nbr_off[i + 1]):
+            j = nbr[k]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = zi - pos[j, 2]
             r2 = dx * dx + dy * dy + dz * dz
-            psi = (rho[j] - rhoi) - hyd * dz
-            ddiff -= dc * psi * t * r2 / (r2 + eta2)
+            if r2 >= rc2 or r2 < eps2:
+                continue
+            r = math.sqrt(r2)
+            dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
+            vdotx = (ui - vel[j, 0]) * dx + (vi - vel[j, 1]) * dy + (wi - vel[j, 2]) * dz
+            c, d = density_rate_pair(m[j] * inv_rho[j] * dwr, vdotx, kind[j] == FLUID, delta, dc, hyd, rhoi,
+                                     rho[j], dz, r2, eta2)
+            dcont += c
+            ddiff += d
     drho[i] = rhoi * dcont + ddiff
 
 
@@ -368,14 +400,14 @@ def forces(pos, vel, rho, inv_rho, p, m, kind, acc,
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0,
-                 active, nbr_off, near_j, near_dwr, near_n):
+                 active, nbr_off, nbr, use_near, near_j, near_dwr, near_n):
     """d rho/dt of fluid particles: continuity ``rho_i sum_j V_j v_ij . grad W``
-    plus delta-SPH density diffusion over fluid neighbours (``eq.delta_term``), over
-    the pairs the last ``forces`` recorded in ``near`` (positions unchanged since)."""
-    _, eta2, _, _, dc, hyd = density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
+    plus delta-SPH density diffusion over fluid neighbours (``eq.delta_term``); with
+    ``use_near`` over the pairs the last ``forces`` recorded (positions unchanged since)."""
+    _, _, _, _, dc, hyd = density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
     for ii in prange(active.shape[0]):
-        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, nbr_off,
-                        near_j, near_dwr, near_n)
+        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, nbr_off,
+                        nbr, use_near, near_j, near_dwr, near_n)
 
 
 @njit(cache=True, _nrt=False)

@@ -52,6 +52,10 @@ from sph.backends import cpu
 from sph.particles import FIELDS, Particles
 
 NAME = "cuda"
+#: the force pass does not record the pairs inside rc: on a GPU the pair passes are
+#: bound by bytes, and recording them (12 bytes written and read again per pair) would
+#: cost more than the continuity pass's second walk of the list (4 bytes per entry)
+RECORD_NEAR = False
 #: the particle state lives in device memory; ``Simulation.particles`` is a copy
 RESIDENT = True
 
@@ -148,12 +152,12 @@ def forces_k(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, 
 
 
 @cuda.jit
-def density_rate_k(pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, active, nbr_off, near_j,
-                   near_dwr, near_n):
+def density_rate_k(pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, active, nbr_off, nbr,
+                   use_near, near_j, near_dwr, near_n):
     ii = cuda.grid(1)
     if ii < active.shape[0]:
-        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, nbr_off,
-                        near_j, near_dwr, near_n)
+        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, nbr_off,
+                        nbr, use_near, near_j, near_dwr, near_n)
 
 
 @cuda.jit
@@ -626,11 +630,11 @@ def forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg
             pg, laminar, mu, alpha, active, nbr_off, nbr, record, near_j, near_dwr, near_n)
 
 
-def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, active, nbr_off, near_j,
-                 near_dwr, near_n):
-    _, eta2, _, _, dc, hyd = cpu.density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
-    _launch(density_rate_k, active.shape[0], pos, vel, rho, inv_rho, m, kind, drho, eta2, delta, dc, hyd, active,
-            nbr_off, near_j, near_dwr, near_n)
+def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, active, nbr_off, nbr,
+                 use_near, near_j, near_dwr, near_n):
+    _, _, _, _, dc, hyd = cpu.density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
+    _launch(density_rate_k, active.shape[0], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd,
+            active, nbr_off, nbr, use_near, near_j, near_dwr, near_n)
 
 
 def near_lists(n_entries, n):
@@ -696,7 +700,7 @@ def signatures():
         "eos_k": [(A, K, A, i8, f8, f8, f8)],
         "wall_pressure_k": [(P, A, A, K, f8, f8, f8, i8, i8, f8, f8, f8, i8, f8, f8) + lists],
         "forces_k": [(P, P, A, A, A, A, K, P, f8, f8, f8, i8, f8, i8, f8, f8, i8, i8, f8, f8) + lists + (b1,) + near],
-        "density_rate_k": [(P, P, A, A, A, K, A, f8, f8, f8, f8, I, I, N, A, I)],
+        "density_rate_k": [(P, P, A, A, A, K, A, i8, f8, i8, f8, f8, f8) + lists + (b1,) + near],
         "extrema_k": [(P, P, K, A)],
         "first_bad_k": [(P, P, A, P, K, f8, f8, b1, I)],
         "kick_k": [(P, P, K, f8)],
