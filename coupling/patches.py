@@ -97,6 +97,7 @@ def estimate_wall_s(piece, dx: float, sim_s: float, scheme: str = "stable") -> f
     particles (walls as laid out, water at a third of the roadways' wall height over the
     stubs) x steps (the time-step limit of its fastest water) / PATCH_THROUGHPUT."""
     from sph import schemes
+    from sph.simulation import cfl_time_step
 
     from . import detail
     sch = schemes.get(scheme)
@@ -104,7 +105,7 @@ def estimate_wall_s(piece, dx: float, sim_s: float, scheme: str = "stable") -> f
     water = sum(s.width * s.length * 0.3 for s in piece.stubs) / dx ** 3
     n = len(lay.walls) + water
     c0 = sch.c0_factor * lay.u_max
-    dt = 0.25 * 0.5 * sch.rc_over_dx * dx / (c0 + lay.u_max)
+    dt = cfl_time_step(sch, dx, c0, lay.u_max)
     return n * (sim_s / dt) / PATCH_THROUGHPUT
 
 

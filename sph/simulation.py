@@ -15,6 +15,11 @@ from sph.particles import FLUID, Particles
 from sph.schemes import CONTINUITY, Scheme
 
 
+def cfl_time_step(scheme: Scheme, dx: float, c0: float, vmax: float) -> float:
+    """The CFL limit ``cfl h / (c0 + |v|max)`` (s), with h = rc/2 = rc_over_dx dx / 2."""
+    return scheme.cfl * (0.5 * (scheme.rc_over_dx * dx)) / (c0 + vmax)
+
+
 class SimulationUnstable(RuntimeError):
     """Raised when a run goes unstable; carries where and when."""
 
@@ -231,7 +236,7 @@ class Simulation:
         """min of the CFL, force and viscous limits (and ``dt_max``)."""
         s = self.scheme
         vmax, amax = self.backend.extrema(self.state.vel, self.state.acc, self.state.kind)
-        dt = s.cfl * self.h / (self.c0 + vmax)
+        dt = cfl_time_step(s, self.dx, self.c0, vmax)
         if amax > 0:
             dt = min(dt, s.force_factor * math.sqrt(self.h / amax))
         if s.laminar and s.mu > 0:
