@@ -1,5 +1,13 @@
-"""Roadway pieces with an inrush: water enters through an emitter at the
+"""Roadway pieces with an inrush: water enters through an emitter near the
 upstream end and leaves through absorbers at the downstream end(s).
+
+The emitter's face stands ``ceil(rc/dx)`` spacings inside the roadway, so that
+its buffer lies inside the walls and the closed end wall behind it: with the
+face at the open end, water left around the ends of the side walls and under
+the buffer, and fell out of the domain (measured: the T junction at dx 0.1 m
+lost its first particle at t = 0.3 s and stopped at 1.8 s).  Water that backs
+up over the face into the buffer is taken out there by one more absorber, the
+last of ``sim.absorbers`` (``back``), and counted.
 
 Pieces (3D unless noted; ``straight`` and ``dip`` also run in 2D as a
 longitudinal section):
@@ -79,10 +87,11 @@ def setup(scheme, piece="straight", dim=3, dx=0.05, length=4.0, width=1.0, heigh
                    top + length * abs(slope)])
     if dim == 2:
         lo[1] = hi[1] = 0.0
-    clips = [((0.0, 0.0, 0.0), (-1.0, 0.0, 0.0))] + [(p, n) for p, n in outlets]
+    clips = [(p, n) for p, n in outlets]
     walls = geo.sample_walls(shape, lo, hi, dx, nl, dim, clips=clips)
     u_max = max(inflow_speed, math.sqrt(2 * G * (height + length * abs(slope)))) 
-    center = np.array([0.0, 0.0, 0.5 * inflow_depth])
+    x_face = nl * dx      # the buffer, nl spacings deep, fills the roadway behind the face
+    center = np.array([x_face, 0.0, 0.5 * inflow_depth - slope * x_face])
     em = Emitter(center, (1.0, 0.0, 0.0), inflow_speed, width=inflow_depth if dim == 2 else width - dx,
                  height=None if dim == 2 else inflow_depth)
     if dim == 2:
@@ -90,9 +99,12 @@ def setup(scheme, piece="straight", dim=3, dx=0.05, length=4.0, width=1.0, heigh
     # 2D face lies along z; 3D face spans y (e1) and z (e2)
     absorbers = [Absorber(np.asarray(p) + 0.0, n, interval=outlet_interval, name=f"outlet{k}")
                  for k, (p, n) in enumerate(outlets)]
+    absorbers.append(Absorber((x_face - 0.5 * dx, 0.0, 0.0), (-1.0, 0.0, 0.0), interval=outlet_interval,
+                              name="back"))
     # a little starting water so the first step has fluid: one layer in front of the emitter
-    fl = geo.fluid_block((0.0, -0.5 * width + 0.5 * dx, 0.0), (2 * dx, 0.5 * width - 0.5 * dx, inflow_depth),
-                         dx, dim) if dim == 3 else geo.fluid_block((0, 0, 0), (2 * dx, 0, inflow_depth), dx, dim)
+    fl = geo.fluid_block((x_face, -0.5 * width + 0.5 * dx, 0.0), (x_face + 2 * dx, 0.5 * width - 0.5 * dx,
+                         inflow_depth), dx, dim) if dim == 3 else \
+        geo.fluid_block((x_face, 0, 0), (x_face + 2 * dx, 0, inflow_depth), dx, dim)
     parts = geo.build_particles(fl, walls, scheme, dx, dim, rho0, scheme.c0_factor * u_max, G,
                                 surface_z=inflow_depth, fluid_vel=(inflow_speed, 0.0, 0.0))
     pad = (nl + 2) * dx
