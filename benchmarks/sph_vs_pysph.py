@@ -10,7 +10,9 @@ width a = 0.146 m and height 2a against the back wall of a tank 5.5 a long and
 writes the fluid lattice (with mineflood's hydrostatic start densities) and the
 wall lattice to a file, and runs
 
-* mineflood's ``stable`` scheme here, and
+* mineflood's ``stable`` scheme here, at its own artificial viscosity and at
+  PySPH's alpha = 0.25 (``--alphas``: the front against the experiments depends
+  mostly on this dissipation), and
 * PySPH's stock WCSPH set-up (``benchmarks/pysph_dam_break.py``, in PySPH's own
   environment) on those very particles, with the wall depth of PySPH's own
   examples (1 layer in 3D, 2 in 2D; ``--pysph-layers`` to change it).
@@ -59,9 +61,9 @@ T_END = 3.0
 FRAMES = 300
 
 
-def scene(dim, n):
-    sim = db.setup(schemes.stable(), dim=dim, dx=A / n, width=A, length=5.5 * A)
-    return sim
+def scene(dim, n, alpha=None):
+    s = schemes.stable() if alpha is None else schemes.stable().with_(alpha=alpha)
+    return db.setup(s, dim=dim, dx=A / n, width=A, length=5.5 * A)
 
 
 def export_scene(sim, path, t_end, frame_dt):
@@ -89,8 +91,8 @@ def errors(t, x, ts):
     return row
 
 
-def run_mineflood(dim, n, t_end, frame_dt):
-    sim = scene(dim, n)
+def run_mineflood(dim, n, t_end, frame_dt, alpha):
+    sim = scene(dim, n, alpha)
     sim.evaluate()
     sim.step()                      # warm-up: compilation and the first step excluded
     fr = db.FrontLog(frame_dt)
@@ -99,7 +101,7 @@ def run_mineflood(dim, n, t_end, frame_dt):
     sim.run(t_end, observers=[fr])
     f = np.array(fr.rows)
     steps = sim.steps - steps0
-    return sim, f, {"code": "mineflood stable", "particles": sim.particles.n,
+    return sim, f, {"code": f"mineflood stable, alpha {sim.scheme.alpha:g}", "particles": sim.particles.n,
                     "fluid": int(sim.particles.n_fluid), "steps": steps, "wall_s": sim.wall_s}
 
 
@@ -134,6 +136,8 @@ def main():
     ap.add_argument("--pysph", default=DEFAULT_PYSPH_PYTHON)
     ap.add_argument("--pysph-layers", type=int, default=None)
     ap.add_argument("--t-end", type=float, default=T_END, help="end time in T = t sqrt(2g/a)")
+    ap.add_argument("--alphas", type=float, nargs="+", default=[schemes.stable().alpha, 0.25],
+                    help="artificial viscosity of mineflood's runs: the stable default, and PySPH's 0.25")
     args = ap.parse_args()
     if not os.path.exists(args.pysph):
         sys.exit(f"PySPH's python {args.pysph} not found: install PySPH in its own environment "
@@ -146,14 +150,17 @@ def main():
     rows = []
     for dim in args.dims:
         for n in (args.n3d or args.n) if dim == 3 else args.n:
-            sim, f_ours, info = run_mineflood(dim, n, t_end, frame_dt)
-            np.savetxt(os.path.join(args.out, f"front_mineflood_{dim}d_n{n}.csv"), f_ours, delimiter=",",
-                       header="t_s,front_x_m", comments="")
+            runs = []
+            for alpha in args.alphas:
+                sim, f_ours, info = run_mineflood(dim, n, t_end, frame_dt, alpha)
+                np.savetxt(os.path.join(args.out, f"front_mineflood_a{alpha:g}_{dim}d_n{n}.csv"), f_ours,
+                           delimiter=",", header="t_s,front_x_m", comments="")
+                runs.append((f_ours, info))
             f_py, info_py = run_pysph(args.pysph, scene(dim, n), n, t_end, frame_dt, args.out,
                                       args.pysph_layers, threads)
             np.savetxt(os.path.join(args.out, f"front_pysph_{dim}d_n{n}.csv"), f_py, delimiter=",",
                        header="t_s,front_x_m", comments="")
-            for fr, inf in ((f_ours, info), (f_py, info_py)):
+            for fr, inf in runs + [(f_py, info_py)]:
                 r = {"dim": dim, "a_over_dx": n, "threads": threads, **inf,
                      "s_per_simulated_s": inf["wall_s"] / t_end,
                      "particle_steps_per_s": inf["particles"] * inf["steps"] / inf["wall_s"],
@@ -170,11 +177,13 @@ def main():
         lines.append(f"| {r['dim']}D | {r['a_over_dx']} | {r['code']} | {r['particles']:,} | {r['steps']} | "
                      f"{r['wall_s']:.1f} | {r['s_per_simulated_s']:.0f} | {r['particle_steps_per_s']:.2e} | "
                      f"{cell('KO_exp')} | {cell('KO_DSPH')} | {cell('MM_n2')} |")
-    for i in range(0, len(rows) - 1, 2):
-        a, b = rows[i], rows[i + 1]
-        lines.append(f"\n{a['dim']}D a/dx {a['a_over_dx']}: PySPH / mineflood wall time "
-                     f"{b['wall_s'] / a['wall_s']:.2f}, particle-steps/s ratio "
-                     f"{a['particle_steps_per_s'] / b['particle_steps_per_s']:.2f}")
+    k = len(args.alphas) + 1
+    for i in range(0, len(rows), k):
+        py = rows[i + k - 1]
+        for a in rows[i:i + k - 1]:
+            lines.append(f"\n{a['dim']}D a/dx {a['a_over_dx']}, {a['code']}: PySPH / mineflood wall time "
+                         f"{py['wall_s'] / a['wall_s']:.2f}, particle-steps/s ratio "
+                         f"{a['particle_steps_per_s'] / py['particle_steps_per_s']:.2f}")
     write_results(args.out, "sph_vs_pysph", data, "\n".join(lines) + "\n")
 
 
