@@ -88,7 +88,7 @@ def paper() -> Scheme:
 
 
 def stable() -> Scheme:
-    """cfl = 0.4 (Monaghan's value for the leap-frog): in ``benchmarks/sph_time_step.py``
+    """cfl = 0.4, the top of the range usual in WCSPH codes: in ``benchmarks/sph_time_step.py``
     the dam break, both hydrostatic tanks and the roadway dip run identically (front and
     pressure errors within 0.1 %) from cfl 0.1 to 1.3 and go unstable at 1.6, so 0.4 keeps
     a factor of 4 on the first unstable value; 0.25 cost 1.6x the steps for nothing."""
