@@ -14,6 +14,16 @@ particle outside the domain below the stem. Measured on 2026-12-15 with this scr
   floor (the staircase of a sloped plane on the world lattice), so this is an instability
   of the flow a few metres below the emitter, not a hole; its cause is not yet known.
 
+Again on 2026-12-15 after the stable scheme moved to cfl 0.4 (and its continuity pass to
+the recorded pairs), dx = 0.25 m, 80 s, ``--below 2``: no burst; the fastest particle
+stayed under 2.3 m/s; the lowest water was 0.28 m below the nominal floor at t = 66 s,
+at x = -25 m, where the floor crosses a lattice level: there the top wall layer lies a
+whole spacing (0.249 m) under the nominal floor and steps up by one spacing just
+upstream, so water at that terrace reads as "one spacing below the floor" (the default
+``--below 1`` stops there, at t = 58 s).  With the wall pressure clamped at >= 0 (not
+kept) a particle went 0.51 m below at the stem's side wall at t = 45 s.  Whether the
+burst is gone or only moved by the different steps is not known.
+
 Run: python benchmarks/repro_sph_fork_floor_burst.py [--dx 0.25] [--t-end 70]
 (exit status 1 when a water particle goes more than one spacing below a floor; about
 15 min on one core of the 2-core machine at dx 0.25 m)
@@ -47,6 +57,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dx", type=float, default=0.25, help="particle spacing (m)")
     ap.add_argument("--t-end", type=float, default=70.0, help="s of flow")
+    ap.add_argument("--below", type=float, default=1.0,
+                    help="stop when a water particle is this many spacings below a floor (default 1; "
+                         "the top wall layer of a sloped floor lies up to one spacing below it)")
     args = ap.parse_args(argv)
     lay, sim = fork_full3d(args.dx)
     w0 = time.perf_counter()
@@ -64,7 +77,7 @@ def main(argv=None) -> int:
             continue
         h, k = detail.floor_heights(lay.shapes, pa.pos[f])
         speed = np.linalg.norm(pa.vel[f], axis=1)
-        below = h < -args.dx
+        below = h < -args.below * args.dx
         print(f"t {t:5.1f} s  water particles {int(f.sum()):6d}  lowest {h.min():+.3f} m from the floor  "
               f"fastest {speed.max():.2f} m/s  wall {time.perf_counter() - w0:.0f} s", flush=True)
         if below.any():
@@ -72,7 +85,7 @@ def main(argv=None) -> int:
                 print(f"  particle {pa.ids[f][i]} at {np.round(pa.pos[f][i], 3)} m, velocity "
                       f"{np.round(pa.vel[f][i], 2)} m/s, {-h[i]:.3f} m below the floor of stub {k[i]}")
             return 1
-    print("no water particle went more than one spacing below a floor")
+    print(f"no water particle went more than {args.below:g} spacing(s) below a floor")
     return 0
 
 
