@@ -349,8 +349,12 @@ def test_solver_failure_exits_1_naming_where_and_when_and_writes_nothing(line_mi
 @pytest.mark.parametrize("sig,status,word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
 def test_interrupt_leaves_no_partial_file_and_exits_nonzero(sig, status, word, out_dir):
     out = out_dir / "long.nc"
+    # A suite started as a background job inherits SIGINT ignored (shells do that), and Python
+    # then installs no Ctrl-C handler in the child: give the child the default disposition a
+    # user's terminal gives it (seen: a clean-clone run from a background job exited 0 here).
     p = subprocess.Popen([sys.executable, "-m", "coupling.cli", "forecast", "demo", "-o", str(out),
-                          "--duration", "30d"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+                          "--duration", "30d"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         t0 = time.monotonic()
         while not any(n.startswith(".long.nc.tmp-") for n in os.listdir(out_dir)):
