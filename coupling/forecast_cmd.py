@@ -477,20 +477,51 @@ class _Terminated(BaseException):
     """SIGTERM during a run: handled like Ctrl-C (no partial file), exit 128 + 15."""
 
 
+class _Interrupts:
+    """Ctrl-C (SIGINT) and SIGTERM during a run, as exceptions: ``KeyboardInterrupt`` and
+    ``_Terminated``.  The handler raises at once, as Python's own does, and it also keeps
+    the signal: ``check`` raises it again, and the run calls it after every report and at
+    its end.  A first run compiles its kernels for about a minute, and a Ctrl-C that lands
+    there can lose its exception inside the compiler: the run then went on and wrote its
+    file (seen on clean clones: the interrupt test exited 0 instead of 130 or 143)."""
+
+    def __init__(self):
+        self.signum = None
+
+    @staticmethod
+    def _error(signum) -> BaseException:
+        return _Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+    def handler(self, signum, frame):
+        self.signum = signum
+        raise self._error(signum)
+
+    def check(self) -> None:
+        if self.signum is not None:
+            raise self._error(self.signum)
+
+    def checked(self, progress):
+        """``progress`` with ``check`` before it."""
+        def call(*args):
+            self.check()
+            progress(*args)
+        return call
+
+
 @contextlib.contextmanager
-def _sigterm_as_interrupt():
-    if threading.current_thread() is not threading.main_thread():
-        yield
+def _interrupts():
+    intr = _Interrupts()
+    if threading.current_thread() is not threading.main_thread():   # signals reach the main thread only
+        yield intr
         return
-
-    def handler(signum, frame):
-        raise _Terminated()
-
-    old = signal.signal(signal.SIGTERM, handler)
+    # a SIGINT ignored by whoever started us (a background job) stays ignored
+    sigs = [s for s in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(s) is not signal.SIG_IGN]
+    old = {s: signal.signal(s, intr.handler) for s in sigs}
     try:
-        yield
+        yield intr
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def _history() -> str | None:
@@ -728,8 +759,9 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
     progress = Progress(dur, enabled=not quiet and sys.stderr.isatty())
     wall0 = time.perf_counter()
     try:
-        with _sigterm_as_interrupt(), (writer if writer is not None else contextlib.nullcontext()):
-            results = model.run(observers=[writer] if writer is not None else [], progress=progress)
+        with _interrupts() as intr, (writer if writer is not None else contextlib.nullcontext()):
+            results = model.run(observers=[writer] if writer is not None else [], progress=intr.checked(progress))
+            intr.check()
     except (KeyboardInterrupt, _Terminated) as e:
         progress.close()
         what = "terminated" if isinstance(e, _Terminated) else "interrupted"

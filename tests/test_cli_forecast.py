@@ -346,6 +346,22 @@ def test_solver_failure_exits_1_naming_where_and_when_and_writes_nothing(line_mi
 
 
 # ----------------------------------------------------------------------- interruption
+@pytest.mark.parametrize("sig,error", [(signal.SIGINT, KeyboardInterrupt), (signal.SIGTERM, BaseException)])
+def test_a_signal_whose_exception_was_lost_still_stops_the_run_at_the_next_report(sig, error):
+    # a Ctrl-C during the first run's compilation can lose its exception inside the
+    # compiler; the signal is kept, and the next report raises it again
+    from coupling.forecast_cmd import _Interrupts, _Terminated
+    intr = _Interrupts()
+    try:
+        intr.handler(sig, None)
+    except BaseException:       # noqa: BLE001 -- swallowed, as inside the compiler
+        pass
+    reported = []
+    with pytest.raises(_Terminated if sig == signal.SIGTERM else error):
+        intr.checked(lambda *a: reported.append(a))(60.0, 3600.0, 10, 0.5)
+    assert reported == []       # the report after the signal is not shown as progress
+
+
 @pytest.mark.parametrize("sig,status,word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
 def test_interrupt_leaves_no_partial_file_and_exits_nonzero(sig, status, word, out_dir):
     out = out_dir / "long.nc"
