@@ -161,6 +161,22 @@ def wall_pressure_at(i, pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, e
 
 
 @njit(**BODY)
+def gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk):
+    """``(ok, dx, dy, dz, r2, r, dwr)`` of neighbour ``j`` seen from (xi, yi, zi):
+    x_ij, r^2, r and ``dwr = (dW/dr)/r``; ``ok`` is False outside eps < r < rc (then
+    the rest is not computed).  The one prologue of the gradient pair loops."""
+    dx = xi - pos[j, 0]
+    dy = yi - pos[j, 1]
+    dz = zi - pos[j, 2]
+    r2 = dx * dx + dy * dy + dz * dz
+    if r2 >= rc2 or r2 < eps2:
+        return False, dx, dy, dz, r2, 0.0, 0.0
+    r = math.sqrt(r2)
+    dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
+    return True, dx, dy, dz, r2, r, dwr
+
+
+@njit(**BODY)
 def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu,
               alpha, nbr_off, nbr, record, near_j, near_dwr, near_n):
     """With ``record``, the pairs inside rc are recorded in ``near_*`` (``near_lists``)
@@ -191,14 +207,9 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
     az = gz
     for k in range(nbr_off[i], nbr_off[i + 1]):
         j = nbr[k]
-        dx = xi - pos[j, 0]
-        dy = yi - pos[j, 1]
-        dz = zi - pos[j, 2]
-        r2 = dx * dx + dy * dy + dz * dz
-        if r2 >= rc2 or r2 < eps2:
+        ok, dx, dy, dz, r2, r, dwr = gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk)
+        if not ok:
             continue
-        r = math.sqrt(r2)
-        dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
         if record:
             near_j[c] = j
             near_dwr[c] = dwr
@@ -286,14 +297,9 @@ def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delt
     else:
         for k in range(nbr_off[i], nbr_off[i + 1]):
             j = nbr[k]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= rc2 or r2 < eps2:
+            ok, dx, dy, dz, r2, r, dwr = gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk)
+            if not ok:
                 continue
-            r = math.sqrt(r2)
-            dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
             vdotx = (ui - vel[j, 0]) * dx + (vi - vel[j, 1]) * dy + (wi - vel[j, 2]) * dz
             c, d = density_rate_pair(m[j] * inv_rho[j] * dwr, vdotx, kind[j] == FLUID, delta, dc, hyd, rhoi,
                                      rho[j], dz, r2, eta2)
