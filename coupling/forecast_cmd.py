@@ -480,8 +480,7 @@ class _Terminated(BaseException):
 class _Interrupts:
     """Ctrl-C (SIGINT) and SIGTERM during a run, as exceptions: ``KeyboardInterrupt`` and
     ``_Terminated``.  The handler raises at once, as Python's own does, and it also keeps
-    the signal: ``check`` raises it again, and the run calls it after every report and at
-    its end.  A first run compiles its kernels for about a minute, and a Ctrl-C that lands
+    the signal: ``check`` raises it again, and the run calls it after every report.  A first run compiles its kernels for about a minute, and a Ctrl-C that lands
     there can lose its exception inside the compiler: the run then went on and wrote its
     file (seen on clean clones: the interrupt test exited 0 instead of 130 or 143)."""
 
@@ -760,8 +759,9 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
     wall0 = time.perf_counter()
     try:
         with _interrupts() as intr, (writer if writer is not None else contextlib.nullcontext()):
+            # checked before each report's progress line, the last report's included: a signal
+            # after that is too late to matter, the file is complete and moved into place
             results = model.run(observers=[writer] if writer is not None else [], progress=intr.checked(progress))
-            intr.check()
     except (KeyboardInterrupt, _Terminated) as e:
         progress.close()
         what = "terminated" if isinstance(e, _Terminated) else "interrupted"
