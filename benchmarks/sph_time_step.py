@@ -30,6 +30,7 @@ import numpy as np
 from sph import schemes
 from sph.cases import dam_break as db
 from sph.cases import roadway as rw
+from sph.simulation import SimulationUnstable
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -47,7 +48,7 @@ def dam_break(cfl, n=20):
     status = "ok"
     try:
         sim.run(t_end, observers=[fr])
-    except Exception as e:   # an unstable run is a result
+    except SimulationUnstable:   # an unstable run is a result; any other error is a bug and stops the study
         status = f"unstable at t = {sim.t:.3f} s"
     f = np.array(fr.rows)
     err = errors(f[:, 0], f[:, 1], ts) if status == "ok" else None
@@ -62,7 +63,7 @@ def roadway_dip(cfl, t_end=6.0):
     status = "ok"
     try:
         sim.run(t_end)
-    except Exception:
+    except SimulationUnstable:
         status = f"unstable at t = {sim.t:.3f} s"
     present = float(sim.particles.m[sim.particles.kind == 0].sum())
     emitted = sum(e.mass_emitted for e in sim.emitters)
