@@ -346,8 +346,8 @@ def test_solver_failure_exits_1_naming_where_and_when_and_writes_nothing(line_mi
 
 
 # ----------------------------------------------------------------------- interruption
-@pytest.mark.parametrize("sig,error", [(signal.SIGINT, KeyboardInterrupt), (signal.SIGTERM, BaseException)])
-def test_a_signal_whose_exception_was_lost_still_stops_the_run_at_the_next_report(sig, error):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_whose_exception_was_lost_still_stops_the_run_at_the_next_report(sig):
     # a Ctrl-C during the first run's compilation can lose its exception inside the
     # compiler; the signal is kept, and the next report raises it again
     from coupling.forecast_cmd import _Interrupts, _Terminated
@@ -357,7 +357,7 @@ def test_a_signal_whose_exception_was_lost_still_stops_the_run_at_the_next_repor
     except BaseException:       # noqa: BLE001 -- swallowed, as inside the compiler
         pass
     reported = []
-    with pytest.raises(_Terminated if sig == signal.SIGTERM else error):
+    with pytest.raises(_Terminated if sig == signal.SIGTERM else KeyboardInterrupt):
         intr.checked(lambda *a: reported.append(a))(60.0, 3600.0, 10, 0.5)
     assert reported == []       # the report after the signal is not shown as progress
 
