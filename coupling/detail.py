@@ -5,7 +5,8 @@ made from.  No file is written here (``coupling.detail_cmd`` does the output).
 Geometry.  Each stub is an ``sph.geometry.Roadway`` from the node along its roadway;
 at a node where several roadways meet, each starts half its width behind the node so
 that the union covers the crossing without a wall inside it.  Walls are sampled on the
-world lattice (``sph.geometry.sample_walls``) with the stub ends left open.
+lattice of each stub, aligned with it (``sph.geometry.sample_walls``), with the stub ends
+left open.
 
 Boundaries.  The water enters through an emitter (``sph.open_boundaries``) at the paper's
 start speed of 1 m/s (faster when the face would fill more than half the roadway):

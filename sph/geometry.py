@@ -6,8 +6,9 @@ positive in the rock/steel.  Particles are sampled on one lattice
 particles, lattice points with ``0 < d < layers * dx`` become wall particles,
 so an axis-aligned wall surface lies exactly half a spacing outside the last
 fluid row.  Sloped and curved walls are staircase-sampled on the world
-lattice, except straight roadway segments, which are sampled on a lattice
-aligned with the roadway (so a sloped floor is a smooth row of particles).
+lattice, except the walls of straight roadway segments, which are sampled on a
+lattice aligned with the roadway (``sample_walls``: a sloped floor is a plane of
+particles).
 
 In 2D the plane is x-z (y = 0).
 """
@@ -192,21 +193,108 @@ class Roadway(Shape):
         return self.height + (0.5 * self.width if self.arched else 0.0)
 
 
+#: a wall point closer than this (in spacings) to one already placed is a duplicate:
+#: a cubic lattice has a point within sqrt(3)/2 = 0.866 spacings of every point, so
+#: where two lattices overlap only the first is kept, and seams get no gap wider than
+#: about one spacing
+SEAM = 0.9
+
+
+def roadways_of(shape: Shape) -> list:
+    """The straight roadway segments that make up the interior of ``shape``, in the
+    order they appear (the second operand of a difference removes space, so its
+    roadways do not count)."""
+    if isinstance(shape, Roadway):
+        return [shape]
+    if isinstance(shape, (Union, Intersection)):
+        return [r for s in shape.shapes for r in roadways_of(s)]
+    if isinstance(shape, Difference):
+        return roadways_of(shape.a)
+    return []
+
+
+def _aligned_lattice(road: Roadway, dx, s_lo, s_hi, pad, dim):
+    """Points of a lattice aligned with ``road`` (along it, across it, up from its
+    floor, each ``(i + 1/2) dx``) covering ``s_lo <= s <= s_hi`` and the section padded
+    by ``pad``: (s, a, b) local coordinates and world points.  In 2D the section is
+    the roadway's centre plane (a = 0)."""
+    w2 = 0.5 * road.width
+    s = s_lo + (np.arange(int(math.floor((s_hi - s_lo) / dx + 1e-9))) + 0.5) * dx
+    if dim == 2:
+        a = np.zeros(1)
+    else:
+        a = -w2 - pad + (np.arange(int(math.floor((road.width + 2 * pad) / dx + 1e-9))) + 0.5) * dx
+    b = -pad + (np.arange(int(math.floor((road.top + 2 * pad) / dx + 1e-9))) + 0.5) * dx
+    S, A, B = (g.ravel() for g in np.meshgrid(s, a, b, indexing="ij"))
+    world = road.start + np.outer(S, road.t) + np.outer(A, road.u) + np.outer(B, road.n)
+    return S, A, B, world
+
+
+def far_from(points, placed, radius):
+    """Mask of ``points`` with no point of ``placed`` closer than ``radius`` (m)
+    (a cell hash of edge ``radius``: every such neighbour is in the 27 cells around)."""
+    points = np.asarray(points, float).reshape(-1, 3)
+    placed = np.asarray(placed, float).reshape(-1, 3)
+    far = np.ones(len(points), bool)
+    if len(points) == 0 or len(placed) == 0:
+        return far
+    lo = np.minimum(points.min(axis=0), placed.min(axis=0))
+    kp = np.floor((points - lo) / radius).astype(np.int64) + 1
+    kq = np.floor((placed - lo) / radius).astype(np.int64) + 1
+    n = np.maximum(kp.max(axis=0), kq.max(axis=0)) + 2
+
+    def key(k):
+        return k[:, 0] + n[0] * (k[:, 1] + n[1] * k[:, 2])
+
+    order = np.argsort(key(kq), kind="stable")
+    keys, placed = key(kq)[order], placed[order]
+    r2 = radius * radius
+    for off in np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij")).reshape(3, -1).T:
+        q = key(kp + off)
+        first = np.searchsorted(keys, q, "left")
+        end = np.searchsorted(keys, q, "right")
+        for j in range(int((end - first).max())):
+            idx = np.nonzero(far & (first + j < end))[0]
+            d2 = ((points[idx] - placed[first[idx] + j]) ** 2).sum(axis=1)
+            far[idx[d2 < r2]] = False
+    return far
+
+
 def sample_walls(shape: Shape, lo, hi, dx, n_layers, dim, clips=()):
-    """Wall particles: world-lattice points with ``0 < shape(p) < n_layers dx``;
-    ``clips`` are (point, outward normal) planes beyond which no wall is placed
-    (open ends of a roadway, where emitters and absorbers sit)."""
+    """Wall particles: points with ``0 < shape(p) < n_layers dx`` inside the box
+    [lo, hi] padded by the wall thickness; ``clips`` are (point, outward normal) planes
+    beyond which no wall is placed (open ends of a roadway, where emitters and
+    absorbers sit).
+
+    The walls of each straight roadway in ``shape`` are sampled on a lattice aligned
+    with it, so that a sloped floor is a smooth plane of particles half a spacing
+    below the floor instead of a staircase of the world lattice (a step a whole
+    spacing high where the floor crosses a lattice level).  Where roadways meet, a
+    point within ``SEAM`` spacings of one already placed is left out; what no roadway
+    lattice covers (boxes, seams) is filled from the world lattice the same way.
+    """
     _check_dx(dx)
     pad = n_layers * dx
     lo = np.asarray(lo, float) - pad
     hi = np.asarray(hi, float) + pad
-    pts = lattice(lo, hi, dx, dim)
-    d = shape(pts)
-    keep = (d > 0) & (d < n_layers * dx)
-    for p0, nrm in clips:
-        nrm = np.asarray(nrm, float) / np.linalg.norm(nrm)
-        keep &= (pts - np.asarray(p0, float)) @ nrm <= 0.0
-    return pts[keep]
+
+    def in_wall(pts):
+        d = shape(pts)
+        keep = (d > 0) & (d < pad)
+        keep &= np.all((pts >= lo - 1e-12) & (pts <= hi + 1e-12), axis=1) if dim == 3 else \
+            (pts[:, 0] >= lo[0] - 1e-12) & (pts[:, 0] <= hi[0] + 1e-12) & \
+            (pts[:, 2] >= lo[2] - 1e-12) & (pts[:, 2] <= hi[2] + 1e-12)
+        for p0, nrm in clips:
+            nrm = np.asarray(nrm, float) / np.linalg.norm(nrm)
+            keep &= (pts - np.asarray(p0, float)) @ nrm <= 0.0
+        return pts[keep]
+
+    placed = np.zeros((0, 3))
+    for road in roadways_of(shape):
+        pts = in_wall(_aligned_lattice(road, dx, -pad, road.length + pad, pad, dim)[3])
+        placed = np.concatenate([placed, pts[far_from(pts, placed, SEAM * dx)]])
+    pts = in_wall(lattice(lo, hi, dx, dim))
+    return np.concatenate([placed, pts[far_from(pts, placed, SEAM * dx)]])
 
 
 def sample_fluid(shape: Shape, region: Shape, lo, hi, dx, dim):
@@ -218,20 +306,16 @@ def sample_fluid(shape: Shape, region: Shape, lo, hi, dx, dim):
     return pts[keep]
 
 
-def roadway_aligned(road: Roadway, dx, n_layers, fill_height=None, open_start=False, open_end=False):
-    """Particles of one straight roadway on a lattice aligned with it (3D):
+def roadway_aligned(road: Roadway, dx, n_layers, fill_height=None, open_start=False, open_end=False, dim=3):
+    """Particles of one straight roadway on a lattice aligned with it (in 2D, its
+    centre plane):
     returns (fluid points up to ``fill_height`` above the floor, wall points).
     Walls extend ``n_layers`` beyond the section; open ends get no end wall."""
     _check_dx(dx)
     pad = n_layers * dx
-    w2 = 0.5 * road.width
     s_lo = 0.0 if open_start else -pad
     s_hi = road.length if open_end else road.length + pad
-    s = s_lo + (np.arange(int(math.floor((s_hi - s_lo) / dx + 1e-9))) + 0.5) * dx
-    a = -w2 - pad + (np.arange(int(math.floor((road.width + 2 * pad) / dx + 1e-9))) + 0.5) * dx
-    b = -pad + (np.arange(int(math.floor((road.top + 2 * pad) / dx + 1e-9))) + 0.5) * dx
-    S, A, B = np.meshgrid(s, a, b, indexing="ij")
-    S, A, B = S.ravel(), A.ravel(), B.ravel()
+    S, A, B, world = _aligned_lattice(road, dx, s_lo, s_hi, pad, dim)
     d2 = road.section_sdf(A, B)
     ds = np.maximum(-S, S - road.length)
     if open_start:
@@ -239,7 +323,6 @@ def roadway_aligned(road: Roadway, dx, n_layers, fill_height=None, open_start=Fa
     if open_end:
         ds = np.where(S > road.length, -1.0, ds)
     d = np.where((d2 > 0) & (ds > 0), np.hypot(d2, ds), np.maximum(d2, ds))
-    world = road.start + np.outer(S, road.t) + np.outer(A, road.u) + np.outer(B, road.n)
     wall = (d > 0) & (d < pad)
     fluid = d < 0
     if fill_height is not None:

@@ -74,3 +74,51 @@ def test_snapshots_round_trip(tmp_path):
             assert m.points.shape == (sim.particles.n, 3) and "pressure" in m.point_data
     with pytest.raises(ValueError):
         Snapshots(str(tmp_path), 0.1, "xdmf")
+
+
+def test_sloped_roadway_walls_are_a_plane_not_a_staircase():
+    # A 1 % floor sampled on the world lattice steps a whole spacing where it crosses a
+    # lattice level: water 1-2 particles deep meets a step as high as itself. Sampled
+    # on the roadway's own lattice, every floor particle lies (k + 1/2) dx below the
+    # floor plane, the same everywhere along it.
+    dx, nl = 0.25, 3
+    r = geo.Roadway((0, 0, 0), (30, 0, -0.3), 3.6, 3.0)
+    wall = geo.sample_walls(r, (-1, -3, -2), (31, 3, 4), dx, nl, 3)
+    s, a, b = r.local(wall)
+    floor = (np.abs(a) < 1.5) & (s > 0.5) & (s < 29.5) & (b < 0)
+    # 1e-9: rounding of the local coordinates only
+    assert np.allclose(np.sort(np.unique(np.round(b[floor], 9))), [-2.5 * dx, -1.5 * dx, -0.5 * dx])
+    assert ((r(wall) > 0) & (r(wall) < nl * dx)).all()
+
+
+def test_walls_where_roadways_meet_have_no_gap_and_no_duplicate():
+    # Each roadway's lattice is its own; where they overlap the first is kept. Every
+    # point of the wall shell must still be within ~sqrt(3)/2 dx of a wall particle (a
+    # cubic lattice's farthest point is 0.866 dx away; 1.0 dx leaves room for the
+    # seams), and no two particles may sit closer than SEAM dx (a duplicate would double
+    # the wall's mass there).
+    from sph.cases.roadway import _shape
+    dx, nl = 0.25, 3
+    rng = np.random.default_rng(1)
+    for piece in ("t_junction", "y_junction", "dip", "obstacle"):
+        shape, outlets = _shape(piece, 8.0, 2.0, 2.0, 0.05, False)
+        lo, hi = np.array((-1, -12, -3.0)), np.array((14, 8, 4.0))
+        wall = geo.sample_walls(shape, lo, hi, dx, nl, 3, clips=outlets)
+        p = rng.uniform(lo, hi, size=(200000, 3))
+        d = shape(p)
+        inside_shell = (d > 0.5 * dx) & (d < (nl - 0.5) * dx)
+        for p0, n in outlets:
+            inside_shell &= (p - np.asarray(p0)) @ np.asarray(n) < -1.0
+        assert geo.far_from(p[inside_shell], wall, 1.0 * dx).sum() == 0, piece
+        for k in range(0, len(wall), 997):
+            others = np.delete(wall, k, axis=0)
+            assert geo.far_from(wall[k:k + 1], others, (geo.SEAM - 1e-6) * dx).all(), piece
+
+
+def test_shapes_without_roadways_keep_the_world_lattice():
+    box = geo.Box((0, 0, 0), (1, 1, 1))
+    wall = geo.sample_walls(box, (0, 0, 0), (1, 1, 1), 0.1, 3, 3)
+    pad = 3 * 0.1
+    pts = geo.lattice(np.zeros(3) - pad, np.ones(3) + pad, 0.1, 3)
+    d = box(pts)
+    assert np.array_equal(wall, pts[(d > 0) & (d < pad)])

@@ -94,3 +94,34 @@ def test_mass_is_conserved_exactly(scheme_name, wall, dim):
     sim, log, depth = run(scheme_name, wall, dim)
     m = log.array("mass_kg")
     assert (m == m[0]).all()   # fixed particle masses, no particle lost: bitwise equal sums
+
+
+def test_a_lake_on_a_sloped_floor_stays_at_rest():
+    # Still water over a 10 % floor (2D section of a closed 1 m roadway, 0.12 m deep at
+    # its low end): the floor's walls are sampled on the roadway's own lattice, so the
+    # floor is a plane, not a staircase of the world lattice. What moves is the settling
+    # of a fresh lattice under a level surface. Measured after 2 s: the fastest particle
+    # 0.009 m/s with the roadway's lattice, 0.026 m/s with the world lattice's staircase;
+    # the bound, 0.02 m/s, is 2 % of the long-wave speed sqrt(g H) = 1.1 m/s.
+    from sph import geometry as geo
+    from sph.particles import FLUID
+    from sph.simulation import Domain, Simulation
+    s = schemes.stable()
+    dx, slope, length = 0.01, 0.1, 1.0
+    nl = geo.n_layers(s, dx)
+    road = geo.Roadway((0, 0, 0), (length, 0, -length * slope), 1.0, 0.4)
+    lo, hi = np.array([0.0, 0.0, -length * slope]), np.array([length, 0.0, 0.4])
+    wall = geo.sample_walls(road, lo, hi, dx, nl, 2)
+    level = -length * slope + 0.12
+    fluid, _ = geo.roadway_aligned(road, dx, nl, fill_height=1.0, dim=2)
+    fluid = fluid[fluid[:, 2] < level]
+    parts = geo.build_particles(fluid, wall, s, dx, 2, 1000.0, s.c0_factor * 2.0, 9.81, surface_z=level)
+    sim = Simulation(parts, s, Domain(lo - 0.2, hi + 0.2), 2, dx, u_max=2.0)
+    n0 = int((parts.kind == FLUID).sum())
+    sim.run(2.0)
+    pa = sim.particles
+    fl = pa.kind == FLUID
+    assert fl.sum() == n0
+    assert np.linalg.norm(pa.vel[fl], axis=1).max() < 0.02
+    # no water below the sloped floor (half a spacing: the first row's own place)
+    assert road.local(pa.pos[fl])[2].min() > 0.0
