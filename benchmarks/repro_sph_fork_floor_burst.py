@@ -24,9 +24,16 @@ upstream, so water at that terrace reads as "one spacing below the floor" (the d
 kept) a particle went 0.51 m below at the stem's side wall at t = 45 s.  Whether the
 burst is gone or only moved by the different steps is not known.
 
-Run: python benchmarks/repro_sph_fork_floor_burst.py [--dx 0.25] [--t-end 70]
+Fixed on 2026-12-15 (later): the walls of each roadway are now sampled on the roadway's
+own lattice (``sph.geometry.sample_walls``), so the stem's floor is a plane of particles
+half a spacing below it instead of the world lattice's staircase. dx = 0.25 m, 100 s,
+``--below 1``: passed; the lowest water was 0.040 m (0.16 spacing) below the nominal
+floor, at t = 30 s, and within 0.003 m below to 0.024 m above it from 34 s on; the
+fastest particle 2.27 m/s; about 740 s on one thread.
+
+Run: python benchmarks/repro_sph_fork_floor_burst.py [--dx 0.25] [--t-end 100]
 (exit status 1 when a water particle goes more than one spacing below a floor; about
-15 min on one core of the 2-core machine at dx 0.25 m)
+12 min on one core of the 2-core machine at dx 0.25 m)
 """
 from __future__ import annotations
 
@@ -56,7 +63,7 @@ def fork_full3d(dx: float):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dx", type=float, default=0.25, help="particle spacing (m)")
-    ap.add_argument("--t-end", type=float, default=70.0, help="s of flow")
+    ap.add_argument("--t-end", type=float, default=100.0, help="s of flow")
     ap.add_argument("--below", type=float, default=1.0,
                     help="stop when a water particle is this many spacings below a floor (default 1; "
                          "the top wall layer of a sloped floor lies up to one spacing below it)")

@@ -83,12 +83,18 @@ class ClosureEntry:
         return True
 
 
+#: bumped whenever what a patch measures changes for the same geometry and settings (its
+#: physics, time step or particle sampling), so that a cache never hands back a
+#: measurement of older code: 2 = the stable scheme at cfl 0.4 with roadway-aligned walls
+MEASUREMENT_VERSION = 2
+
+
 def piece_key(piece, dx: float, scheme: str) -> dict:
     """What a measurement depends on, apart from the conditions."""
     return {"stubs": [{"roadway": s.roadway, "role": s.role, "direction": [round(c, 6) for c in s.direction],
                        "slope": round(s.slope, 6), "length": round(s.length, 4), "floor_offset": round(s.floor_offset, 4),
                        "width": s.width, "wall_height": s.wall_height, "arched": s.arched} for s in piece.stubs],
-            "inflow_at": piece.inflow_at, "dx": dx, "scheme": scheme, "version": 1}
+            "inflow_at": piece.inflow_at, "dx": dx, "scheme": scheme, "version": MEASUREMENT_VERSION}
 
 
 def entry_key(piece, dx, scheme, q, downstream) -> str:

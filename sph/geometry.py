@@ -193,11 +193,15 @@ class Roadway(Shape):
         return self.height + (0.5 * self.width if self.arched else 0.0)
 
 
-#: a wall point closer than this (in spacings) to one already placed is a duplicate:
-#: a cubic lattice has a point within sqrt(3)/2 = 0.866 spacings of every point, so
-#: where two lattices overlap only the first is kept, and seams get no gap wider than
-#: about one spacing
-SEAM = 0.9
+#: where the lattices of two roadways meet, each keeps its points up to this far (in
+#: spacings, measured as the difference of the two roadways' signed distances) into the
+#: other's side, and a point closer than ``SEAM`` spacings to one already placed is left
+#: out.  The overlap is what keeps the seam tight: dropping every point within 0.9
+#: spacings of the other lattice instead left a slot 1.6 spacings wide through all three
+#: floor layers where a T junction's stem met its straight branch, and water leaked
+#: under the floor there (measured: 20 particles in 55 s of the hybrid study's tee).
+SEAM_MARGIN = 0.5
+SEAM = 0.5
 
 
 def roadways_of(shape: Shape) -> list:
@@ -269,9 +273,11 @@ def sample_walls(shape: Shape, lo, hi, dx, n_layers, dim, clips=()):
     The walls of each straight roadway in ``shape`` are sampled on a lattice aligned
     with it, so that a sloped floor is a smooth plane of particles half a spacing
     below the floor instead of a staircase of the world lattice (a step a whole
-    spacing high where the floor crosses a lattice level).  Where roadways meet, a
-    point within ``SEAM`` spacings of one already placed is left out; what no roadway
-    lattice covers (boxes, seams) is filled from the world lattice the same way.
+    spacing high where the floor crosses a lattice level).  Where roadways meet, each
+    roadway's lattice keeps its own side of the seam and a band ``SEAM_MARGIN``
+    spacings beyond it, less the points within ``SEAM`` spacings of one already placed
+    (an overlap, never a gap); what no roadway lattice reaches is sampled on the world
+    lattice.
     """
     _check_dx(dx)
     pad = n_layers * dx
@@ -289,11 +295,32 @@ def sample_walls(shape: Shape, lo, hi, dx, n_layers, dim, clips=()):
             keep &= (pts - np.asarray(p0, float)) @ nrm <= 0.0
         return pts[keep]
 
+    roads = roadways_of(shape)
     placed = np.zeros((0, 3))
-    for road in roadways_of(shape):
+    for k, road in enumerate(roads):
         pts = in_wall(_aligned_lattice(road, dx, -pad, road.length + pad, pad, dim)[3])
+        if len(roads) > 1:
+            # this roadway's side of the seams: where its own wall is the nearest, and a
+            # band of SEAM_MARGIN spacings beyond
+            others = np.min([r(pts) for j, r in enumerate(roads) if j != k], axis=0)
+            pts = pts[road(pts) <= others + SEAM_MARGIN * dx]
         placed = np.concatenate([placed, pts[far_from(pts, placed, SEAM * dx)]])
     pts = in_wall(lattice(lo, hi, dx, dim))
+    if roads:
+        # the world lattice only where no roadway's lattice reaches (it reaches to half
+        # a spacing inside the box it is built on)
+        covered = np.zeros(len(pts), bool)
+        for road in roads:
+            s_, a_, b_ = road.local(pts)
+            inner = pad - 0.5 * dx
+            box = (s_ >= -inner) & (s_ <= road.length + inner) & (b_ >= -inner) & (b_ <= road.top + inner)
+            if dim == 3:
+                box &= np.abs(a_) <= 0.5 * road.width + inner
+            covered |= box
+        # and no deeper than the roadways' own outer layer, (n_layers - 1/2) dx: a world
+        # point beyond it, on the outer skin of a sloped roadway's wall, adds a particle
+        # that no fluid particle reaches
+        pts = pts[~covered & (shape(pts) <= pad - 0.5 * dx + 1e-9 * dx)]
     return np.concatenate([placed, pts[far_from(pts, placed, SEAM * dx)]])
 
 

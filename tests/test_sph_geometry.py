@@ -91,28 +91,50 @@ def test_sloped_roadway_walls_are_a_plane_not_a_staircase():
     assert ((r(wall) > 0) & (r(wall) < nl * dx)).all()
 
 
-def test_walls_where_roadways_meet_have_no_gap_and_no_duplicate():
-    # Each roadway's lattice is its own; where they overlap the first is kept. Every
-    # point of the wall shell must still be within ~sqrt(3)/2 dx of a wall particle (a
-    # cubic lattice's farthest point is 0.866 dx away; 1.0 dx leaves room for the
-    # seams), and no two particles may sit closer than SEAM dx (a duplicate would double
-    # the wall's mass there).
+def _largest_hole(shape, wall, lo, hi, dx, nl, clips, rng, n=200000):
+    """Upper bound (in spacings, to 0.05) on the distance from a point of the wall
+    shell (more than 1 m from an open end) to its nearest wall particle."""
+    p = rng.uniform(lo, hi, size=(n, 3))
+    d = shape(p)
+    p = p[(d > 0.5 * dx) & (d < (nl - 0.5) * dx)]
+    for p0, nrm in clips:
+        p = p[(p - np.asarray(p0)) @ np.asarray(nrm) < -1.0]
+    for r in np.arange(0.5, 2.01, 0.05):
+        if geo.far_from(p, wall, r * dx).sum() == 0:
+            return r
+    return np.inf
+
+
+def test_walls_where_roadways_meet_have_no_hole_and_no_duplicate():
+    # Each roadway's lattice is its own; where they meet they overlap by a band. A cubic
+    # lattice's farthest point is sqrt(3)/2 = 0.866 spacings from a particle. In the tee
+    # the bound is 0.9: it fails the slot 1.6 spacings wide that the collinear stem and
+    # branch had when the second lattice dropped every point within 0.9 spacings of the
+    # first (66 of its shell points lay farther than 0.9 from a particle; water leaked
+    # under the floor there). The pieces get 0.95: the Y junction's branch starts
+    # half a width behind the node, and its corner pokes a pocket into the main
+    # roadway's wall (0.90-0.95 there, as with the world lattice). No two particles may
+    # sit closer than SEAM spacings (a duplicate would double the wall's mass there).
     from sph.cases.roadway import _shape
     dx, nl = 0.25, 3
     rng = np.random.default_rng(1)
+    # the hybrid study's tee as a patch lays it out: three stubs starting half a width
+    # behind the node, falling 0.5 % away from it
+    tee = geo.Union(geo.Roadway((1.8, 0, -0.009), (-8.45, 0, 0.042), 3.6, 3.0),
+                    geo.Roadway((-1.8, 0, 0.009), (8.45, 0, -0.042), 3.6, 3.0),
+                    geo.Roadway((0, -1.8, 0.009), (0, 8.45, -0.042), 3.6, 3.0))
+    cases = [("tee", tee, [((8.45, 0, -0.042), (1, 0, 0)), ((0, 8.45, -0.042), (0, 1, 0))],
+              (-9.0, -3.0, -1.0), (9.0, 9.0, 2.0), 0.9)]
     for piece in ("t_junction", "y_junction", "dip", "obstacle"):
         shape, outlets = _shape(piece, 8.0, 2.0, 2.0, 0.05, False)
-        lo, hi = np.array((-1, -12, -3.0)), np.array((14, 8, 4.0))
-        wall = geo.sample_walls(shape, lo, hi, dx, nl, 3, clips=outlets)
-        p = rng.uniform(lo, hi, size=(200000, 3))
-        d = shape(p)
-        inside_shell = (d > 0.5 * dx) & (d < (nl - 0.5) * dx)
-        for p0, n in outlets:
-            inside_shell &= (p - np.asarray(p0)) @ np.asarray(n) < -1.0
-        assert geo.far_from(p[inside_shell], wall, 1.0 * dx).sum() == 0, piece
-        for k in range(0, len(wall), 997):
+        cases.append((piece, shape, outlets, (-1, -12, -3.0), (14, 8, 4.0), 0.95))
+    for name, shape, clips, lo, hi, bound in cases:
+        lo, hi = np.array(lo, float), np.array(hi, float)
+        wall = geo.sample_walls(shape, lo, hi, dx, nl, 3, clips=clips)
+        assert _largest_hole(shape, wall, lo, hi, dx, nl, clips, rng) <= bound + 1e-9, name
+        for k in range(0, len(wall), 499):
             others = np.delete(wall, k, axis=0)
-            assert geo.far_from(wall[k:k + 1], others, (geo.SEAM - 1e-6) * dx).all(), piece
+            assert geo.far_from(wall[k:k + 1], others, (geo.SEAM - 1e-6) * dx).all(), name
 
 
 def test_shapes_without_roadways_keep_the_world_lattice():
