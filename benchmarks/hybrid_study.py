@@ -370,26 +370,34 @@ def report(out, png):
 
 
 def plot(out, png):
+    """Error against wall time: a colour per model, a marker per scene, one legend of
+    each below the panels (27 labelled points do not fit beside them)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    marks = {"network dx 20": "o", "network dx 5": "s", "hybrid": "^", "closure": "v", "closure, cached": "<",
-             "network dx 20, n matched": "P", "network dx 5, n matched": "X", "hybrid, n matched": "D",
-             "closure, n matched": "d"}
+    from matplotlib.lines import Line2D
+    models = ["network dx 20", "network dx 5", "hybrid", "closure", "closure, cached", "network dx 20, n matched",
+              "network dx 5, n matched", "hybrid, n matched", "closure, n matched"]
+    colours = {m: plt.get_cmap("tab10")(k) for k, m in enumerate(models)}
+    scene_marks = dict(zip(out["scenes"], "os^DvP"))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.2))
     for name, res in out["scenes"].items():
         for model, r, es, ea, ed in errors(res):
             if model == "full-3D":
                 continue
             for ax, e in zip(axes, (es, ed)):
                 if not math.isnan(e):
-                    ax.scatter(r["wall_s"], max(e, 1e-4), marker=marks[model], s=50, label=f"{name}: {model}")
+                    ax.scatter(r["wall_s"], max(e, 1e-4), marker=scene_marks[name], s=55, color=colours[model],
+                               edgecolors="k", linewidths=0.4)
     for ax, what in zip(axes, ("largest error in discharge share", "largest relative depth error")):
         ax.set_xscale("log"); ax.set_yscale("log")
         ax.set_xlabel("wall time (s)"); ax.set_ylabel(what); ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7, loc="best")
-    fig.suptitle("hybrid 1D-3D against full-3D SPH: error against wall time")
-    fig.tight_layout()
+    model_keys = [Line2D([], [], ls="", marker="o", color=colours[m], markeredgecolor="k", label=m) for m in models]
+    scene_keys = [Line2D([], [], ls="", marker=mk, color="0.6", markeredgecolor="k", label=f"scene {n}")
+                  for n, mk in scene_marks.items()]
+    fig.legend(handles=model_keys + scene_keys, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.suptitle("hybrid 1D-3D against full-3D SPH: error against wall time (reference: full-3D)")
+    fig.tight_layout(rect=(0, 0.2, 1, 1))
     fig.savefig(png, dpi=110)
 
 
