@@ -50,6 +50,11 @@ Q_RANGE = 0.3
 DEPTH_SLACK_M = 0.1
 #: the inflow is smoothed over this time (s) before the table is read
 SMOOTH_S = 5.0
+#: m: an outflow roadway whose water stands this far below the junction's surface is
+#: fully open to the junction; its share closes linearly as that water rises to the
+#: junction's surface (a roadway backed up to the junction, such as a dead-end heading
+#: that has filled, takes no more of the junction's water)
+BACKED_UP_RAMP_M = 0.05
 
 
 def default_cache_dir() -> Path:
@@ -225,6 +230,20 @@ class JunctionTable:
             lerp(a.inflow_depth_m, b.inflow_depth_m)
 
 
+def outflow_openings(junction_level_m: float, downstream: dict, ramp_m: float = BACKED_UP_RAMP_M) -> dict:
+    """How far each outflow roadway is open to the junction's water, 0 to 1.
+    ``downstream``: roadway -> (depth m, water level m) beyond its stub. A roadway with
+    less than ``ramp_m`` of water is open (nothing is backed up; a rising roadway's dry
+    floor may stand above the junction's surface, and the measured split already says
+    how much climbs it); otherwise it closes as its level rises from ``ramp_m`` below the
+    junction's surface to that surface: the table's split holds for water that can
+    leave, not for a roadway that is full."""
+    out = {}
+    for r, (depth, level) in downstream.items():
+        out[r] = 1.0 if depth < ramp_m else min(max((junction_level_m - level) / ramp_m, 0.0), 1.0)
+    return out
+
+
 @dataclass
 class Surrogate:
     """A node run by its junction table: a reservoir that takes in what reaches it and
@@ -235,13 +254,22 @@ class Surrogate:
     stored_m3: float = 0.0
     q_smooth: float = 0.0
 
-    def step(self, inflow_m3: float, dt: float, downstream: dict | None = None) -> dict:
+    def step(self, inflow_m3: float, dt: float, downstream: dict | None = None,
+             openings: dict | None = None) -> dict:
         """Take ``inflow_m3`` over ``dt``; returns the volume (m^3) released into each
-        outflow roadway over the same interval."""
+        outflow roadway over the same interval. ``openings`` (``outflow_openings``)
+        scale the measured shares, and the open roadways share what a closed one would
+        have taken; with every roadway closed the junction holds its water."""
         a = dt / (SMOOTH_S + dt)
         self.q_smooth += a * (inflow_m3 / dt - self.q_smooth)
         self.stored_m3 += inflow_m3
         shares, keep, _, _ = self.table.lookup(self.q_smooth, downstream)
+        if openings is not None:
+            shares = {r: x * openings.get(r, 1.0) for r, x in shares.items()}
+            total = math.fsum(shares.values())
+            if total <= 0.0:
+                return {r: 0.0 for r in shares}
+            shares = {r: x / total for r, x in shares.items()}
         # a reservoir whose residence time is the measured one, V(q)/q: at the measured
         # state it holds V and passes q on; a front arriving (q still small) is held
         # back as long as the water takes to cross the junction, up to 3x the residence

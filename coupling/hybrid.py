@@ -600,6 +600,19 @@ class HybridModel:
             out[i.roadway] = (float(depth[i.net_index]), max(u, 0.0))
         return out
 
+    def _openings(self, p: Patch) -> dict:
+        """``closure.outflow_openings`` of a table-run node: the junction's surface (its
+        floor and the table's depth there) against the network's water at each outflow
+        interface node."""
+        from .closure import outflow_openings
+        net = self.net
+        nidx = self.cut_mine.node_index()
+        depth, level = net.node_depth(), net.node_level()
+        z = self.cut_mine.nodes[nidx[p.node]].z
+        junction = z + p.table.lookup(p.surrogate.q_smooth)[2]
+        return outflow_openings(junction, {i.roadway: (float(depth[i.net_index]), float(level[i.net_index]))
+                                           for i in p.interfaces if i.role == "outflow"})
+
     def _measure(self, p: Patch, q: float, t: float, design: bool = False) -> bool:
         """A closure measurement at inflow q, within the budget; False when out of it.
         ``design``: with the water beyond the stubs as expected at that inflow
@@ -655,6 +668,14 @@ class HybridModel:
                 net.suspend_inrush(p.node)
             p.surrogate = Surrogate(p.table, stored_m3=taken, q_smooth=p.q_smooth)
             p.phase = "table"
+        openings = self._openings(p)
+        if openings and max(openings.values()) <= 0.0:
+            # every outflow roadway is backed up to the junction's surface: a table of
+            # free outflows no longer describes it; the network's levels do
+            self.warnings.append(f"closure patch at {p.node!r}: every outflow roadway was backed up to the "
+                                 f"junction's water level at t = {t0:.0f} s; the network took its node over")
+            self.close_patch(p, "its outflow roadways were backed up to its level", t0)
+            return {}
         rates = {}
         if p.inrush is not None:
             w_in = p.inrush.volume(t0, t1)
@@ -681,7 +702,7 @@ class HybridModel:
                 p._warned = True
                 self.warnings.append(f"closure patch at {p.node!r}: conditions left the measured range at "
                                      f"t = {t0:.0f} s and the detail budget is spent; the nearest measurement is used")
-        out = sg.step(w_in, dt, down)
+        out = sg.step(w_in, dt, down, openings)
         p.q_smooth = sg.q_smooth
         for i in p.interfaces:
             if i.role == "outflow":

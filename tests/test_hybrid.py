@@ -230,6 +230,59 @@ def test_a_surrogate_holds_its_measured_storage_and_splits_by_the_measured_share
     assert 0.0 < sum(out.values()) < 0.2 / 10.0
 
 
+def test_a_backed_up_outflow_closes_and_the_open_ones_take_its_share():
+    from coupling.closure import JunctionTable, Surrogate, outflow_openings
+    # junction surface at 10.3 m: A's water stands 0.2 m lower (open), B's at the
+    # junction's own level (closed), C's 2.5 cm lower (half open), D has only 1 cm of
+    # water on a floor above the junction's surface (a rising roadway: open)
+    op = outflow_openings(10.3, {"A": (0.4, 10.1), "B": (0.6, 10.3), "C": (0.3, 10.275), "D": (0.01, 10.5)})
+    assert op == pytest.approx({"A": 1.0, "B": 0.0, "C": 0.5, "D": 1.0}, abs=1e-12)
+    t = JunctionTable()
+    t.add(entry(1.0, {"A": 0.5, "B": 0.3, "C": 0.2}, 10.0))
+    sg = Surrogate(t, stored_m3=9.0, q_smooth=1.0)
+    out = sg.step(1.0, 1.0, openings=op)
+    # B takes nothing; A and C share its 0.3 in proportion 0.5 : 0.1
+    assert out["B"] == 0.0 and out["A"] == pytest.approx(5 / 6, rel=1e-12)
+    assert 9.0 + 1.0 == pytest.approx(sg.stored_m3 + sum(out.values()), abs=1e-15)
+    # every roadway closed: the junction holds everything
+    shut = Surrogate(t, stored_m3=9.0, q_smooth=1.0)
+    assert sum(shut.step(1.0, 1.0, openings={"A": 0.0, "B": 0.0, "C": 0.0}).values()) == 0.0
+    assert shut.stored_m3 == 10.0
+
+
+def test_a_junction_table_sends_nothing_into_a_dead_end_that_has_filled(monkeypatch):
+    # A junction run by its table splits 1 m^3/s half and half between a 20 m dead-end
+    # heading and a roadway to a free outlet. Forced at its measured share, the heading
+    # would fill (216 m^3 in about 430 s) and then pressurise without bound: water
+    # pushed into a closed full conduit. Its share must close when its water reaches
+    # the junction's surface, so that it stays about as deep as the junction (the
+    # table's 0.2 m; bound 0.5 m, well below its 3 m roof) and the outlet takes the rest.
+    import coupling.closure as closure
+    from coupling.hybrid import HybridModel
+
+    m = Mine(name="dead end")
+    m.nodes = [Node("IN", -20, 0, 0.1), Node("J", 0, 0, 0.0), Node("DEAD", 0, 20, 0.0),
+               Node("END", 20, 0, -0.1, "outlet", outlet="free")]
+    m.roadways = [Roadway("H", "IN", "J", RECT), Roadway("D", "J", "DEAD", RECT), Roadway("O", "J", "END", RECT)]
+    m.inrushes = [Inrush("IN", Hydrograph("constant", rate=1.0))]
+
+    def measured(piece, q, downstream, **kw):
+        return entry(q, {"D": 0.5, "O": 0.5}, 10.0)
+
+    monkeypatch.setattr(closure, "measure", measured)
+    h = HybridModel(m, Scenario(duration=1200.0), Settings(), ["J"], dx=DX, modes={"J": "closure"})
+    idx = m.node_index()
+    deepest = 0.0
+    for t in np.arange(60.0, 1200.0 + 1e-9, 60.0):
+        h.advance_to(float(t))
+        deepest = max(deepest, float(h.snapshot().node_depth[idx["DEAD"]]))
+    assert h.patches[0].phase == "table" and h.patches[0].online
+    assert deepest < 0.5
+    # the dead end holds what reached it before it backed up; the outlet took the rest
+    assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
+    assert h.outflow_volume >= 0.7 * h.inflow_volume
+
+
 @pytest.fixture(scope="module")
 def closure_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("closure")
