@@ -27,9 +27,10 @@ burst is gone or only moved by the different steps is not known.
 Fixed on 2026-12-15 (later): the walls of each roadway are now sampled on the roadway's
 own lattice (``sph.geometry.sample_walls``), so the stem's floor is a plane of particles
 half a spacing below it instead of the world lattice's staircase. dx = 0.25 m, 100 s,
-``--below 1``: passed; the lowest water was 0.040 m (0.16 spacing) below the nominal
-floor, at t = 30 s, and within 0.003 m below to 0.024 m above it from 34 s on; the
-fastest particle 2.27 m/s; about 740 s on one thread.
+``--below 1``, with the walls of d04c129 (seams that overlap): passed; the lowest water was
+0.010 m below the nominal floor (t = 33 s) and from 35 s on within 0.001 m below to
+0.023 m above it; the fastest particle 2.27 m/s (t = 1 s); 744 s on one thread. (The
+first aligned version, whose seams could open a slot, gave 0.040 m and 2.27 m/s.)
 
 Run: python benchmarks/repro_sph_fork_floor_burst.py [--dx 0.25] [--t-end 100]
 (exit status 1 when a water particle goes more than one spacing below a floor; about
