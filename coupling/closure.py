@@ -50,10 +50,10 @@ Q_RANGE = 0.3
 DEPTH_SLACK_M = 0.1
 #: the inflow is smoothed over this time (s) before the table is read
 SMOOTH_S = 5.0
-#: m: an outflow roadway whose water stands this far below the junction's surface is
-#: fully open to the junction; its share closes linearly as that water rises to the
-#: junction's surface (a roadway backed up to the junction, such as a dead-end heading
-#: that has filled, takes no more of the junction's water)
+#: m: an outflow roadway is fully open to the junction while its water stands no higher
+#: than the junction's surface, and closes linearly as that water rises this much above
+#: it (a roadway backed up to the junction, such as a dead-end heading that has filled,
+#: takes no more of the junction's water)
 BACKED_UP_RAMP_M = 0.05
 
 
@@ -235,12 +235,12 @@ def outflow_openings(junction_level_m: float, downstream: dict, ramp_m: float = 
     ``downstream``: roadway -> (depth m, water level m) beyond its stub. A roadway with
     less than ``ramp_m`` of water is open (nothing is backed up; a rising roadway's dry
     floor may stand above the junction's surface, and the measured split already says
-    how much climbs it); otherwise it closes as its level rises from ``ramp_m`` below the
-    junction's surface to that surface: the table's split holds for water that can
-    leave, not for a roadway that is full."""
+    how much climbs it); otherwise it is open while its level is at or below
+    ``junction_level_m`` and closes as the level rises ``ramp_m`` above it: the table's
+    split holds for water that can leave, not for a roadway that is full."""
     out = {}
     for r, (depth, level) in downstream.items():
-        out[r] = 1.0 if depth < ramp_m else min(max((junction_level_m - level) / ramp_m, 0.0), 1.0)
+        out[r] = 1.0 if depth < ramp_m else min(max((junction_level_m + ramp_m - level) / ramp_m, 0.0), 1.0)
     return out
 
 

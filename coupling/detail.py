@@ -96,6 +96,25 @@ def _check_resolution(piece: Piece, dx: float) -> None:
                             f"{CELLS_ACROSS} particles across: use --dx {_round_down(size / CELLS_ACROSS)} or less")
 
 
+def inflow_face_width(piece: Piece, dx: float) -> float:
+    """Width (m) of the emitter's face: its roadway's width less a spacing on each side
+    (the inflow stub's; the first stub's at a dead end; the narrowest roadway's for a
+    jet from the roof)."""
+    if piece.inflow_at == "roof":
+        return min(s.width for s in piece.stubs) - 2 * dx
+    stub = piece.inflow_stub if piece.inflow_stub is not None else piece.stubs[0]
+    return stub.width - 2 * dx
+
+
+def smallest_inflow(piece: Piece, dx: float) -> float:
+    """The smallest inflow (m^3/s) a run of ``piece`` resolves at ``dx``: a face
+    ``FACE_MIN_CELLS`` rows deep at ``MIN_SPEED`` (a square of that side for a jet from
+    the roof); ``layout`` refuses less."""
+    if piece.inflow_at == "roof":
+        return (FACE_MIN_CELLS * dx) ** 2 * MIN_SPEED
+    return inflow_face_width(piece, dx) * FACE_MIN_CELLS * dx * MIN_SPEED
+
+
 def _round_down(x: float) -> str:
     e = 10 ** math.floor(math.log10(x) - 1)
     return f"{math.floor(x / e + 1e-9) * e:.3g}"
@@ -147,12 +166,11 @@ def layout(piece: Piece, dx: float, scheme, outlets: str = "free") -> Layout:
     # half the walls, slower (down to MIN_SPEED) when it would be under FACE_MIN_CELLS rows
     q = piece.inflow_m3s
     inflow = piece.inflow_stub
+    face_w = inflow_face_width(piece, dx)
     if piece.inflow_at == "roof":
-        face_w = min(s.width for s in piece.stubs) - 2 * dx
         room = min(face_w, MAX_FACE_FILL * min(s.wall_height for s in piece.stubs))
     else:
         stub = inflow if inflow is not None else piece.stubs[0]
-        face_w = stub.width - 2 * dx
         room = MAX_FACE_FILL * stub.wall_height
     speed = min(max(EMITTER_SPEED, q / (face_w * room)), max(MIN_SPEED, q / (face_w * FACE_MIN_CELLS * dx)))
     face_h = q / (speed * face_w)

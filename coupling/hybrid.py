@@ -264,7 +264,7 @@ class HybridModel:
                 # the network runs the node until water reaches it fast enough to measure
                 p = Patch(pc.node, pc, None, None, None, itf, h, _budget_of(budget_s, pc.node), mode="closure",
                           phase="network",
-                          table=JunctionTable(), q_min=_smallest_inflow(pc, dx), dx=self.dx)
+                          table=JunctionTable(), q_min=detail.smallest_inflow(pc, dx), dx=self.dx)
                 self.patches.append(p)
                 continue
             self.net.close_roadways([stub_roadway_id(s.roadway) for s in pc.stubs])
@@ -542,7 +542,7 @@ class HybridModel:
         # the patch's water (and inrush water owed to its emitter) stays the node's
         p.surrogate = Surrogate(p.table, stored_m3=p.water_m3, q_smooth=q_in)
         p.q_smooth = q_in
-        p.q_min = _smallest_inflow(p.piece, self.dx)
+        p.q_min = detail.smallest_inflow(p.piece, self.dx)
         p.carry_m3 = 0.0
         p.sim = _ClosedSim(p.sim)
         p.mode, p.phase = "closure", "table"
@@ -601,17 +601,26 @@ class HybridModel:
         return out
 
     def _openings(self, p: Patch) -> dict:
-        """``closure.outflow_openings`` of a table-run node: the junction's surface (its
-        floor and the table's depth there) against the network's water at each outflow
-        interface node."""
+        """``closure.outflow_openings`` of a table-run node against the network's water
+        at each outflow interface node. The junction's surface is the highest it is known
+        to reach: its floor plus the table's depth at the node or at the inflow stub, or
+        the level a measurement held beyond an outflow stub while water still left
+        through it (at an inrush face the disc at the node is shallower than the water
+        the jet drives into the heading: measured 0.15 m against 0.41 m beyond)."""
         from .closure import outflow_openings
         net = self.net
         nidx = self.cut_mine.node_index()
         depth, level = net.node_depth(), net.node_level()
-        z = self.cut_mine.nodes[nidx[p.node]].z
-        junction = z + p.table.lookup(p.surrogate.q_smooth)[2]
+        _, _, node_d, inflow_d = p.table.lookup(p.surrogate.q_smooth)
+        junction = self.cut_mine.nodes[nidx[p.node]].z + max(node_d, inflow_d)
+        outs = [i for i in p.interfaces if i.role == "outflow"]
+        for e in p.table.entries:
+            for i in outs:
+                if e.shares.get(i.roadway, 0.0) > 0.0:
+                    junction = max(junction, self.cut_mine.nodes[i.net_index].z +
+                                   e.downstream_depth_m.get(i.roadway, 0.0))
         return outflow_openings(junction, {i.roadway: (float(depth[i.net_index]), float(level[i.net_index]))
-                                           for i in p.interfaces if i.role == "outflow"})
+                                           for i in outs})
 
     def _measure(self, p: Patch, q: float, t: float, design: bool = False) -> bool:
         """A closure measurement at inflow q, within the budget; False when out of it.
@@ -925,15 +934,6 @@ def _with_inrushes(mine: Mine, inrushes) -> Mine:
 
 def _budget_of(budget_s, node):
     return budget_s.get(node) if isinstance(budget_s, dict) else budget_s
-
-
-def _smallest_inflow(piece, dx: float) -> float:
-    """The smallest inflow (m^3/s) a patch of ``piece`` resolves at ``dx``: a face of
-    ``detail.FACE_MIN_CELLS`` rows across the narrowest inflow at ``detail.MIN_SPEED``."""
-    w = min(s.width for s in piece.stubs) - 2 * dx
-    if piece.inflow_at == "roof":
-        return (detail.FACE_MIN_CELLS * dx) ** 2 * detail.MIN_SPEED
-    return w * detail.FACE_MIN_CELLS * dx * detail.MIN_SPEED
 
 
 def _volume_at(model: FloodModel, v: int, level: float) -> float:

@@ -114,7 +114,8 @@ def choose(mine: Mine, scenario, settings, *, budget_s: float, dx: float, pre_ru
     from floodnet.model import FloodModel, Scenario
     from mines.pieces import build_piece
 
-    from .hybrid import _smallest_inflow, design_rate
+    from .detail import smallest_inflow
+    from .hybrid import design_rate
 
     notes = []
     inrushes = scenario.inrushes if scenario.inrushes is not None else mine.inrushes
@@ -154,7 +155,7 @@ def choose(mine: Mine, scenario, settings, *, budget_s: float, dx: float, pre_ru
         if left:
             notes.append(f"{node}: no patch (shaft or steep roadway {', '.join(left)} meets it)")
             continue
-        q_min = _smallest_inflow(pc, dx)
+        q_min = smallest_inflow(pc, dx)
         if is_inrush:
             try:
                 cost = estimate_wall_s(pc, dx, ONLINE_SIM_S)

@@ -197,3 +197,22 @@ def test_an_inrush_at_a_junction_falls_from_the_roof():
     # the water has fallen to the floor around the node
     fr = result.recorder.frames[-1]
     assert fr.pos[:, 2].min() < 0.3 and np.abs(fr.pos[:, :2]).max() < 3.0
+
+
+def test_the_smallest_inflow_a_piece_resolves_is_one_its_layout_accepts():
+    # The hybrid measures a junction only above detail.smallest_inflow; the layout must
+    # accept exactly that (the demo's DV700_2 is entered by a wider roadway than its
+    # narrowest: sized by the narrowest, a closure patch there asked for 0.42 m^3/s, the
+    # layout refused it and the forecast stopped), and refuse a little less.
+    import dataclasses
+
+    from coupling import detail
+    from mines import MineError
+    from sph import schemes
+    dx = 0.25
+    for node in ("DV700_2", "DV1300_1", "L2_6", "DH1300E3_1"):
+        pc = build_piece(mines.load("demo"), node)
+        q = detail.smallest_inflow(pc, dx)
+        detail.layout(dataclasses.replace(pc, inflow_m3s=q * (1 + 1e-9)), dx, schemes.get("stable"))
+        with pytest.raises(MineError, match="fewer than 2 particles"):
+            detail.layout(dataclasses.replace(pc, inflow_m3s=q * 0.98), dx, schemes.get("stable"))

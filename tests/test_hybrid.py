@@ -232,11 +232,11 @@ def test_a_surrogate_holds_its_measured_storage_and_splits_by_the_measured_share
 
 def test_a_backed_up_outflow_closes_and_the_open_ones_take_its_share():
     from coupling.closure import JunctionTable, Surrogate, outflow_openings
-    # junction surface at 10.3 m: A's water stands 0.2 m lower (open), B's at the
-    # junction's own level (closed), C's 2.5 cm lower (half open), D has only 1 cm of
-    # water on a floor above the junction's surface (a rising roadway: open)
-    op = outflow_openings(10.3, {"A": (0.4, 10.1), "B": (0.6, 10.3), "C": (0.3, 10.275), "D": (0.01, 10.5)})
-    assert op == pytest.approx({"A": 1.0, "B": 0.0, "C": 0.5, "D": 1.0}, abs=1e-12)
+    # junction surface at 10.3 m: A's water stands 0.2 m lower (open), B's 6 cm higher
+    # (closed), C's 2.5 cm higher (half open), D has only 1 cm of water on a floor above
+    # the junction's surface (a rising roadway: open)
+    op = outflow_openings(10.3, {"A": (0.4, 10.1), "B": (0.6, 10.36), "C": (0.3, 10.325), "D": (0.01, 10.5)})
+    assert op == pytest.approx({"A": 1.0, "B": 0.0, "C": 0.5, "D": 1.0}, abs=1e-9)
     t = JunctionTable()
     t.add(entry(1.0, {"A": 0.5, "B": 0.3, "C": 0.2}, 10.0))
     sg = Surrogate(t, stored_m3=9.0, q_smooth=1.0)
@@ -255,8 +255,10 @@ def test_a_junction_table_sends_nothing_into_a_dead_end_that_has_filled(monkeypa
     # heading and a roadway to a free outlet. Forced at its measured share, the heading
     # would fill (216 m^3 in about 430 s) and then pressurise without bound: water
     # pushed into a closed full conduit. Its share must close when its water reaches
-    # the junction's surface, so that it stays about as deep as the junction (the
-    # table's 0.2 m; bound 0.5 m, well below its 3 m roof) and the outlet takes the rest.
+    # the junction's surface (here the table's 0.3 m at the inflow stub), so that it
+    # stays about that deep (measured 0.355 m: the share closes over the 5 cm above it;
+    # bound 0.5 m, well below its 3 m roof) and the outlet takes the rest (without the
+    # rule: a head of 205 km after 20 min).
     import coupling.closure as closure
     from coupling.hybrid import HybridModel
 
