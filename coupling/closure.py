@@ -244,6 +244,15 @@ def outflow_openings(junction_level_m: float, downstream: dict, ramp_m: float = 
     return out
 
 
+def open_shares(shares: dict, openings: dict) -> dict | None:
+    """The measured ``shares`` scaled by ``openings`` and renormalised: the open roadways
+    share what a closed one would have taken. None when no open roadway has a share
+    (the junction's water has nowhere the table knows to go)."""
+    scaled = {r: x * openings.get(r, 1.0) for r, x in shares.items()}
+    total = math.fsum(scaled.values())
+    return {r: x / total for r, x in scaled.items()} if total > 0.0 else None
+
+
 @dataclass
 class Surrogate:
     """A node run by its junction table: a reservoir that takes in what reaches it and
@@ -265,11 +274,10 @@ class Surrogate:
         self.stored_m3 += inflow_m3
         shares, keep, _, _ = self.table.lookup(self.q_smooth, downstream)
         if openings is not None:
-            shares = {r: x * openings.get(r, 1.0) for r, x in shares.items()}
-            total = math.fsum(shares.values())
-            if total <= 0.0:
+            opened = open_shares(shares, openings)
+            if opened is None:
                 return {r: 0.0 for r in shares}
-            shares = {r: x / total for r, x in shares.items()}
+            shares = opened
         # a reservoir whose residence time is the measured one, V(q)/q: at the measured
         # state it holds V and passes q on; a front arriving (q still small) is held
         # back as long as the water takes to cross the junction, up to 3x the residence

@@ -648,7 +648,7 @@ class HybridModel:
         return True
 
     def _run_closure(self, p: Patch, t0: float, t1: float) -> dict:
-        from .closure import SMOOTH_S, Surrogate
+        from .closure import SMOOTH_S, Surrogate, open_shares
         net, dt = self.net, t1 - t0
         nidx = self.cut_mine.node_index()
         if p.phase == "network":
@@ -678,9 +678,11 @@ class HybridModel:
             p.surrogate = Surrogate(p.table, stored_m3=taken, q_smooth=p.q_smooth)
             p.phase = "table"
         openings = self._openings(p)
-        if openings and max(openings.values()) <= 0.0:
-            # every outflow roadway is backed up to the junction's surface: a table of
-            # free outflows no longer describes it; the network's levels do
+        if openings and open_shares(p.table.lookup(p.surrogate.q_smooth)[0], openings) is None:
+            # every outflow roadway the table sends water to is backed up to the
+            # junction's surface: a table of free outflows no longer describes it; the
+            # network's levels do (held in the table instead, the water would pile up
+            # unseen)
             self.warnings.append(f"closure patch at {p.node!r}: every outflow roadway was backed up to the "
                                  f"junction's water level at t = {t0:.0f} s; the network took its node over")
             self.close_patch(p, "its outflow roadways were backed up to its level", t0)

@@ -248,6 +248,10 @@ def test_a_backed_up_outflow_closes_and_the_open_ones_take_its_share():
     shut = Surrogate(t, stored_m3=9.0, q_smooth=1.0)
     assert sum(shut.step(1.0, 1.0, openings={"A": 0.0, "B": 0.0, "C": 0.0}).values()) == 0.0
     assert shut.stored_m3 == 10.0
+    # an open roadway the table sends nothing to does not count: no open share is left
+    # (the hybrid then hands the node to the network rather than hold water unseen)
+    from coupling.closure import open_shares
+    assert open_shares({"A": 1.0, "B": 0.0}, {"A": 0.0, "B": 1.0}) is None
 
 
 def test_a_junction_table_sends_nothing_into_a_dead_end_that_has_filled(monkeypatch):
