@@ -180,6 +180,16 @@ def critical_discharge(shape, w, h, top, energy):
     return A * math.sqrt(9.81 * A / T)
 
 
+@_jit
+def surcharged_brink(qc, a_full, head_over_roof):
+    """``(Q m^3/s, dQ/dhead m^2/s)`` of a roadway that reaches a brink (a free outlet, or a
+    drop into lower water) running full with ``head_over_roof`` (m) of pressure head over
+    its roof: the jet leaves like an orifice, Q^2 = qc^2 + 2 g head A^2, where ``qc`` is
+    the brink's free-surface discharge at the roof, so Q is continuous in the level."""
+    q = math.sqrt(qc * qc + 2.0 * 9.81 * head_over_roof * a_full * a_full)
+    return q, 9.81 * a_full * a_full / q
+
+
 @nb.njit(cache=True)
 def cell_peak_level(shape, w, h, top, z0, z1, dx):
     """Level (m) of the largest plan area dV/deta of a sloping cell, by golden search:

@@ -30,7 +30,7 @@ import numpy as np
 from mines import sections
 from mines.model import hydrograph_volume
 
-from .geometry import critical_discharge, face_area_radius, volume_split
+from .geometry import critical_discharge, face_area_radius, surcharged_brink, volume_split
 from .network import BOX, CELL, FACE_SHAFT, FIXED, FREE, SHAFT, STORAGE
 
 G = 9.81
@@ -342,12 +342,22 @@ def _face_geometry(f, net, eta, Q, ymean, limiter):
         # (velocity head capped at the critical 0.5 y so the face's own discharge cannot
         # feed itself), linearised about the present depth (implicit and stable)
         crest = max(zf, net[5][dn])
-        y = min(eta[up] - crest, h)
+        y_up = eta[up] - crest
+        y = min(y_up, h)
         if y <= H_EPS:
             return 0, 0.0, 0.0, 0.0, 0.0, 0.0
         u = q / A
         E = min(y + u * u / (2.0 * G), 1.5 * y)
         qc = critical_discharge(shp, w, h, top, E)
+        if y_up > h:
+            # surcharged: the roadway leaves full, driven by the head over its roof
+            # (geometry.surcharged_brink). Capping Q at the full section's critical flow
+            # instead held every larger inflow back and pressed it into the slot (238 m of
+            # head for 20 m^3/s through a 4 x 1 m roadway 100 m long,
+            # tests/test_floodnet_confinement.py)
+            A = sections.full_area(shp, w, h, top)
+            qp, dq = surcharged_brink(qc, A, y_up - h)
+            return 3, sgn, A, Rh, dq, sgn * qp
         return 3, sgn, A, Rh, 1.5 * qc / y, sgn * qc
     T = sections.top_width(shp, w, h, top, min(yf, h)) if yf < h else 0.0
     if vkind[dn] != FREE and fdrop[f] and eta[dn] < zf:
@@ -357,6 +367,17 @@ def _face_geometry(f, net, eta, Q, ymean, limiter):
         y = min(yf, h)
         E = min(y + u * u / (2.0 * G), 1.5 * y)
         qc = critical_discharge(shp, w, h, top, E)
+        if eta[up] - zf > h:
+            # surcharged at the drop: leaves full like an outlet's jet, implicit in the
+            # upstream level (an explicit rule against the stiff slot would empty it in a
+            # step). Written in the faces' symmetric form, the linearisation also counts the
+            # lower water's rise against Q, which the drop does not feel: a slip of
+            # dQ/deta times that rise per step, while the drop holds (it ends once the lower
+            # water reaches the face). Capped at critical flow instead, 15 m^3/s down a
+            # 4 x 1 m roadway into a sump stood 418 km deep at the inflow end in 10 minutes.
+            A = sections.full_area(shp, w, h, top)
+            qp, dq = surcharged_brink(qc, A, eta[up] - zf - h)
+            return 3, sgn, A, Rh, dq, sgn * qp
         return 2, sgn, A, Rh, T, sgn * qc
     # a normal face: the flow area from the limited face depth. The overfalls above keep
     # the upwind depth, which their critical-flow rules are written for, and so does the
@@ -1345,6 +1366,28 @@ def node_water_depth(v, net, eta, Af, mode, Q):
                 leaving = Q[f] > 0.0 if fL[f] == v else Q[f] < 0.0
                 d = max(d, y if leaving else min(y, fz[f] + y - z))
     return d
+
+
+@jit
+def slot_areas(net, out):
+    """Plan area (m^2) of each volume's water surface when it stands far above every
+    roof: the Preissmann slot of its full parts (zero for a volume with none)."""
+    vz0 = net[0][1]
+    for v in range(len(out)):
+        out[v] = _vol(v, vz0[v] + 1.0e5, net)[1]
+
+
+@jit
+def open_volumes(net, eta, V, is_unknown, slot_area):
+    """How many of the model's unknown volumes are dry or have a free surface (a plan
+    area at their level above their slot's): 0 means the water is confined everywhere."""
+    n = 0
+    for v in range(len(V)):
+        if not is_unknown[v]:
+            continue
+        if V[v] <= 0.0 or _vol(v, eta[v], net)[1] > slot_area[v] * (1.0 + 1e-6) + 1e-12:
+            n += 1
+    return n
 
 
 @jit
