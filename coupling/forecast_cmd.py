@@ -782,13 +782,13 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
         render_patches(model, render_dir)
 
     # 5. the summary
-    d = forecast_summary(model, results, extra_nodes=nodes, output=out_path, fmt=fmt, warnings=warns)
+    d = forecast_summary(model, results, extra_nodes=nodes, output=out_path, fmt=fmt,
+                         warnings=[*warns, *results.summary.extra.get("warnings", [])])
     if patch_notes is not None:
         d["patches"] = {"asked": patches.strip(), "chosen": patch_notes["chosen"], "left_out": patch_notes["notes"],
                         "runs": results.summary.extra.get("patches", []),
                         "sph_wall_s": results.summary.extra.get("patch_wall_s", 0.0),
                         "budget_s": detail.get("budget", 600.0)}
-        d["warnings"] = list(d["warnings"]) + list(results.summary.extra.get("warnings", []))
     if as_json:
         from .writers._common import jsonable
         click.echo(json.dumps(jsonable(d), indent=2))

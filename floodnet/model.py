@@ -168,6 +168,9 @@ class FloodModel:
                        (net.node_adj_ptr, net.node_adj_face), bc, net.node_z, net.vfull, net.vbed)
         self._topo = (net.fL, net.fR, net.r_cell0, net.r_ncell, net.r_face0, net.r_from, net.r_to, is_unknown,
                       nn)
+        self._slot_area = np.zeros(nv)
+        K.slot_areas(self._net_t, self._slot_area)
+        self._confined = None   # when the water stood confined everywhere (_note_confinement)
         # sources
         inr = sc.inrushes if sc.inrushes is not None else mine.inrushes
         self.inrushes = list(inr)
@@ -375,6 +378,8 @@ class FloodModel:
                        impassable_depth=sc.impassable_depth, impassable_depth_velocity=sc.impassable_depth_velocity,
                        mass_balance_error=err, mass_balance_relative_error=abs(err) / scale,
                        extra={"steps": self.steps, "clipped_volume_m3": self.clipped_volume,
+                              "confined": None if self._confined is None else dict(self._confined),
+                              "warnings": [w for w in [self.confinement_warning()] if w],
                               "newton_iterations": int(self._acc[6]), "cg_iterations": int(self._acc[7]),
                               "newton_cold_restarts": int(self._acc[8])})
 
@@ -509,6 +514,43 @@ class FloodModel:
             self.steps += int(steps)
             if status != K.OK:
                 self._fail(status, where, dt)
+        self._note_confinement()
+
+    def _note_confinement(self):
+        """Note when the mine's water first stands confined everywhere (no volume dry,
+        none with a free surface) and, from then on, the water forced in on top and the
+        highest level: with nowhere to go, more inflow only compresses the water in the
+        roadways' pressure slot (``Settings.celerity``), and the levels that follow are
+        the slot's, not a forecast.  Checked at the end of every ``advance_to``."""
+        if self._confined is None:
+            if self.inflow_volume <= 0.0 or K.open_volumes(self._net_t, self.eta, self.V, self._is_unknown,
+                                                           self._slot_area):
+                return
+            self._confined = {"since_s": self.time, "storage_m3": self.storage_volume(), "forced_m3": 0.0,
+                              "level_max_m": -math.inf}
+        c = self._confined
+        c["forced_m3"] = max(c["forced_m3"], self.storage_volume() - c["storage_m3"])
+        c["level_max_m"] = max(c["level_max_m"], float(self.eta[self._is_unknown].max()))
+
+    def confinement_warning(self) -> str | None:
+        """The warning for a run that forced water into a mine already full everywhere,
+        or None.  Forced water above 1e-3 of what the mine held is more than a 100 m rise
+        of head compresses into it at a 1000 m/s wave speed (dV/V = g dH / a^2): past
+        that the levels are the slot's, not the rock's."""
+        c = self._confined
+        if c is None or c["forced_m3"] <= 1e-3 * c["storage_m3"]:
+            return None
+        from mines.validate import highest_roof
+        t = c["since_s"]
+        when = f"t = {t:,.0f} s ({t / 3600:.2f} h)"
+        return (f"{self.mine.source}: by {when} the mine was full everywhere (every roadway, node "
+                f"and sump full to its roof, no free surface left) and water still flowed in faster than it left: "
+                f"{c['forced_m3']:,.0f} m3 more after that. Water cannot be pressed into rock that far; the model "
+                f"holds it only in the small elastic storage of full roadways (wave speed "
+                f"{self.settings.celerity:g} m/s), so the levels after that (up to "
+                f"{c['level_max_m']:,.1f} m; the highest roof is at {highest_roof(self.mine):,.1f} m) are not a "
+                f"forecast: a real inrush would slow or stop against that pressure. Give the mine its way out (an "
+                f"outlet or shaft_top node, or a pump out of the mine), or an inrush that stops")
 
     def _state_tuple(self):
         return (self.V, self.eta, self.Q, self._Af, self._uf, self._mode, self._sgn, self._cf, self._df,
