@@ -27,9 +27,11 @@ friction.
 Measured at each outflow stub's end (where the hybrid's patch hands over): the
 discharge split (share of the outflow, mean over the last AVG_S seconds), the arrival
 time (depth >= 0.05 m) and the mean depth over the last AVG_S; and the wall time.
-Errors are against full-3D.
+Errors are against full-3D. The hybrid online reads its patch's own water there while
+the patch runs (``stub_end_probes``), the network's interface node after that.
 
     python benchmarks/hybrid_study.py [--dx 0.25] [--duration 50] [--scenes tee fork inrush]
+        [--only-hybrid]     (rerun the online hybrid rows only, the rest kept from --out)
 
 prints a table and writes docs/hybrid_study.json and docs/hybrid_study.png.
 """
@@ -169,23 +171,52 @@ def run_hybrid(mine, node, points, duration, dx_sph, interval, mode="online", ca
                     interval=interval, modes={node: mode}, closure_cache=cache)
     p = h.patches[0]
     by_road = {i.roadway: i for i in p.interfaces}
+    end = stub_end_probes(p, [r for r, _ in points], h._scheme.rc_over_dx * dx_sph) if mode == "online" else None
+    if end is not None:
+        p.observers.append(end)
     ser = Series([q[0] for q in points])
     t = 0.0
+    sph_reads = 0
     while t < duration - 1e-9:
         t = min(t + max(SAMPLE_S, interval), duration)
         h.advance_to(t)
-        depth = h.net.node_depth()
-        ser.add(t, [float(depth[by_road[r].net_index]) for r, _ in points],
-                [by_road[r].last_rate for r, _ in points])
+        if end is not None and end.sampled:
+            # the patch ran this interval: the stub's end is the patch's water
+            depth_at = end.take()[0::2]
+            sph_reads += 1
+        else:
+            depth = h.net.node_depth()
+            depth_at = [float(depth[by_road[r].net_index]) for r, _ in points]
+        ser.add(t, depth_at, [by_road[r].last_rate for r, _ in points])
     wall = time.perf_counter() - w0
     bal = h.balance()
     extra = {}
     if mode == "closure":
         extra = {"measurements": [{"q_in": e.q_in, "shares": e.shares, "steady": e.steady, "sim_s": e.sim_time_s,
                                    "wall_s": e.wall_s, "cached": e.cached} for e in p.measurements]}
+    if end is not None:
+        extra["depth_from_patch_intervals"] = sph_reads
     return {**ser.metrics(duration), **extra, "wall_s": wall, "sph_wall_s": p.wall_s, "sph_steps": p.steps,
             "particles": p.peak_particles, "balance_rel": abs(bal["imbalance_m3"]) / max(bal["inflow_m3"], 1e-300),
             "interface_mismatch_m3": max(abs(i["mismatch_m3"]) for i in bal["interfaces"])}
+
+
+def stub_end_probes(p, roads, thickness):
+    """Probe sections of an online patch just inside the end of each outflow stub in
+    ``roads`` (a slab ``thickness`` thick whose far face is the outlet plane): while the
+    patch runs, the stub's end is the patch's own water, which is what the hybrid forecast
+    reports for that stretch of roadway (coupling.hybrid). Full-3D reads the same place
+    with its slab centred on the stub's end, half a slab further on (0.375 m at dx 0.25 m)."""
+    from coupling import detail
+    lay = p.layout
+    k_of = {s.roadway: k for k, s in enumerate(lay.piece.stubs)}
+    sections = []
+    for r in roads:
+        k = k_of[r]
+        st, sh = lay.piece.stubs[k], lay.shapes[k]
+        sections.append(detail.ProbeSection(r, sh, lay.back[k] + st.length * math.hypot(1.0, st.slope)
+                                            - 0.5 * thickness, st.width, thickness))
+    return detail.ProbeMeans(sections)
 
 
 # ---------------------------------------------------------------------- full 3D
@@ -278,6 +309,8 @@ def main():
     ap.add_argument("--interval", type=float, default=0.5, help="coupling interval (s)")
     ap.add_argument("--out", default=str(HERE.parent / "docs" / "hybrid_study.json"))
     ap.add_argument("--skip-full", action="store_true", help="reuse full-3D results from --out")
+    ap.add_argument("--only-hybrid", action="store_true",
+                    help="rerun only the online hybrid rows; every other row is reused from --out")
     ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
                     help="only combine earlier results (scenes from each file) into --out and report them")
     args = ap.parse_args()
@@ -301,6 +334,18 @@ def main():
         points, _ = probe_points(mine, node)
         res = {"patch_node": node, "probes": [{"roadway": r, "from_node_m": s} for r, s in points]}
         print(f"## {name}: patch at {node}, probes {points}", flush=True)
+        if args.only_hybrid:
+            out["note"] = (f"online hybrid rows rerun on {time.strftime('%Y-%m-%d')} (--only-hybrid); the other "
+                           f"rows are those of the run that began at load {old.get('load_start')}")
+            res = dict(old["scenes"][name])
+            n_sph = res["sph_equivalent_manning_n"]
+            for tag, m in (("", mine), (", n matched", with_manning(mine, n_sph))):
+                res[f"hybrid{tag}"] = run_hybrid(m, node, points, args.duration, args.dx, args.interval)
+                print(f"hybrid{tag}:", res[f"hybrid{tag}"], flush=True)
+            out["scenes"][name] = res
+            out["load_end"] = load_average()
+            _save(out, args.out)
+            continue
         if args.skip_full and name in old.get("scenes", {}):
             res["full-3D"] = old["scenes"][name]["full-3D"]
         else:

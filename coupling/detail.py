@@ -338,6 +338,11 @@ class ProbeMeans:
         self._sum = vals * w if self._sum is None else self._sum + vals * w
         self._weight += w
 
+    @property
+    def sampled(self) -> bool:
+        """Whether time has passed over samples since the last ``take``."""
+        return self._weight > 0
+
     def take(self):
         """The means since the last take (zeros before any time has passed)."""
         out = self._sum / self._weight if self._weight > 0 else np.zeros(2 * len(self.probes))

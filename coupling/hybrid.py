@@ -127,6 +127,7 @@ class Patch:
     probe_depth: list = field(default_factory=list)
     peak_particles: int = 0
     handed_m3: float = 0.0       # water put into the patch node on closing (m^3)
+    observers: list = field(default_factory=list)   # online: more observers of the SPH run (a study's probes)
 
     @property
     def water_m3(self) -> float:
@@ -455,7 +456,7 @@ class HybridModel:
         from sph.simulation import SimulationUnstable
         failure = None
         try:
-            sim.run(max(t1, sim.t), observers=[p.means])
+            sim.run(max(t1, sim.t), observers=[p.means, *p.observers])
         except (SimulationUnstable, FloatingPointError, ValueError) as e:
             failure = e           # the water that crossed before it is counted all the same
         p.wall_s += _time.perf_counter() - w0
@@ -838,7 +839,7 @@ class HybridModel:
         extra = dict(s.extra)
         extra["patches"] = [p.describe() for p in self.patches]
         extra["patch_wall_s"] = math.fsum(p.wall_s for p in self.patches)
-        extra["warnings"] = list(self.warnings)
+        extra["warnings"] = [*s.extra.get("warnings", []), *self.warnings]
         return Summary(arrival_time=arr, impassable_time=imp, impassable_depth_time=imp_d,
                        impassable_depth_velocity_time=imp_dv, max_water_depth=maxd,
                        filled_time=s.filled_time[:e].copy(), max_discharge=s.max_discharge[:e].copy(),
