@@ -44,6 +44,11 @@ STEADY_SHARE = 0.02
 #: a measurement runs at least / at most this long (s, simulated)
 MIN_RUN_S = 10.0
 MAX_RUN_S = 90.0
+#: a measurement whose last two windows passed less than this fraction of its inflow out of
+#: the patch saw no split (from dry, the water was still filling it): it is not used. In the
+#: demo's auto run, re-measurements cut to 10 s by the budget passed nothing and their
+#: split had fallen back to equal shares
+USABLE_OUTFLOW = 0.5
 #: an entry holds for inflows within this fraction beyond the measured range ...
 Q_RANGE = 0.3
 #: ... and while each downstream depth stays within this (m) + Q_RANGE of the measured one
@@ -77,7 +82,13 @@ class ClosureEntry:
     dx_m: float
     scheme: str
     key: str = ""
+    outflow_fraction: float = 1.0    # outflow over the last two windows / inflow
     cached: bool = False
+
+    @property
+    def usable(self) -> bool:
+        """Whether the patch passed enough of its inflow for its shares to be a split."""
+        return self.outflow_fraction >= USABLE_OUTFLOW
 
     def covers(self, q: float, downstream: dict) -> bool:
         for r, d in downstream.items():
@@ -90,8 +101,9 @@ class ClosureEntry:
 
 #: bumped whenever what a patch measures changes for the same geometry and settings (its
 #: physics, time step or particle sampling), so that a cache never hands back a
-#: measurement of older code: 2 = the stable scheme at cfl 0.4 with roadway-aligned walls
-MEASUREMENT_VERSION = 2
+#: measurement of older code: 2 = the stable scheme at cfl 0.4 with roadway-aligned walls;
+#: 3 = entries carry their outflow fraction
+MEASUREMENT_VERSION = 3
 
 
 def piece_key(piece, dx: float, scheme: str) -> dict:
@@ -140,8 +152,9 @@ def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stab
             cache: ClosureCache | None = None, wall_limit_s: float | None = None) -> ClosureEntry:
     """Run ``piece`` from dry at a constant inflow ``q`` (m^3/s) with the water beyond
     each outflow stub held at ``downstream`` (roadway -> (depth m, speed m/s away from
-    the node)) until it is quasi-steady -- or, past ``wall_limit_s`` wall seconds, at the
-    end of the window then running (``steady`` False: the caller warns)."""
+    the node)) until it is quasi-steady -- or, when the next window would end past
+    ``wall_limit_s`` wall seconds (judged by the last window's cost), after at least two
+    windows (``steady`` False: the caller warns)."""
     from mines.pieces import Piece
     from sph import schemes
 
@@ -169,7 +182,9 @@ def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stab
     while t < MAX_RUN_S - 1e-9:
         t = min(t + WINDOW_S, MAX_RUN_S)
         before = {r: outlets[r].mass_total for r in names}
+        w_window = _time.perf_counter()
         sim.run(t, observers=[means])
+        w_window = _time.perf_counter() - w_window
         out = np.array([(outlets[r].mass_total - before[r]) / detail.RHO0 / WINDOW_S for r in names])
         vals = means.take()
         hist.append(out)
@@ -180,10 +195,14 @@ def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stab
             if abs(tot / q_real - 1.0) < STEADY_OUTFLOW and np.max(np.abs(share - pshare)) < STEADY_SHARE:
                 steady = True
         prev = out
-        if steady or (wall_limit_s is not None and _time.perf_counter() - w0 > wall_limit_s and len(hist) > 1):
+        # stopping before a window that would overrun keeps a shared budget (hybrid.Patch)
+        # from being overspent by up to a window per measurement (8 % on the demo's auto run)
+        if steady or (wall_limit_s is not None and len(hist) > 1 and
+                      _time.perf_counter() - w0 + w_window > wall_limit_s):
             break
     last = hist[-1] + (hist[-2] if len(hist) > 1 else 0.0)
     shares = last / last.sum() if last.sum() > 0 else np.full(len(names), 1.0 / max(len(names), 1))
+    outflow_fraction = float(last.sum() / min(len(hist), 2) / q_real)
     fl = sim.fluid()
     k_in = [s.roadway for s in pc.stubs].index(pc.inflow_stub.roadway) if pc.inflow_stub is not None else None
     node_depth, _ = detail.node_water(pc, fl)
@@ -191,8 +210,9 @@ def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stab
                      stored_m3=float(fl["m"].sum() / detail.RHO0), node_depth_m=node_depth,
                      inflow_depth_m=float(vals[2 * k_in]) if k_in is not None else node_depth,
                      downstream_depth_m={r: d for r, (d, _) in downstream.items()}, steady=steady, sim_time_s=sim.t,
-                     wall_s=_time.perf_counter() - w0, dx_m=dx, scheme=scheme, key=key)
-    if cache is not None:
+                     wall_s=_time.perf_counter() - w0, dx_m=dx, scheme=scheme, key=key,
+                     outflow_fraction=outflow_fraction)
+    if cache is not None and e.usable:
         cache.put(e)
     return e
 

@@ -111,6 +111,7 @@ class Patch:
     q_smooth: float = 0.0        # closure: m^3/s reaching the node, smoothed
     q_min: float = 0.0           # closure: the smallest inflow the patch resolves (m^3/s)
     measurements: list = field(default_factory=list)
+    measuring_stopped: bool = False   # closure: a measurement showed no split; no more are started
     outside_s: float = 0.0       # closure: how long the conditions have been outside the table
     window: dict = field(default_factory=lambda: {"t": 0.0, "in": 0.0, "out": {}})
     switched_at: float | None = None   # online: when it became quasi-steady and went on as a table
@@ -150,7 +151,8 @@ class Patch:
                                 "mismatch_m3": i.mismatch_m3} for i in self.interfaces]}
         if self.mode == "closure":
             d["measurements"] = [{"q_in_m3_s": e.q_in, "shares": e.shares, "stored_m3": e.stored_m3,
-                                  "steady": e.steady, "sim_time_s": e.sim_time_s, "wall_s": e.wall_s,
+                                  "steady": e.steady, "outflow_fraction": e.outflow_fraction, "used": e.usable,
+                                  "sim_time_s": e.sim_time_s, "wall_s": e.wall_s,
                                   "from_cache": e.cached} for e in self.measurements]
             d["min_inflow_m3_s"] = self.q_min
         return d
@@ -535,7 +537,8 @@ class HybridModel:
                          downstream_depth_m={r: d for r, (d, _) in down.items()}, steady=True,
                          sim_time_s=p.sim.t, wall_s=p.wall_s,
                          dx_m=self.dx, scheme=self._scheme_name,
-                         key=entry_key(p.piece, self.dx, self._scheme_name, q_in, down))
+                         key=entry_key(p.piece, self.dx, self._scheme_name, q_in, down),
+                         outflow_fraction=float(tot / q_in) if q_in > 0 else 1.0)
         self._cache.put(e)
         p.measurements.append(e)
         p.table = JunctionTable()
@@ -627,9 +630,17 @@ class HybridModel:
         """A closure measurement at inflow q, within the budget; False when out of it.
         ``design``: with the water beyond the stubs as expected at that inflow
         (``closure.design_downstream``) rather than as the network has it now."""
-        from .closure import MAX_RUN_S, design_downstream, measure
-        if p.budget_s is not None and p.wall_s >= p.budget_s:
+        from .closure import MAX_RUN_S, MIN_RUN_S, USABLE_OUTFLOW, design_downstream, measure
+        if p.measuring_stopped:
             return False
+        if p.budget_s is not None:
+            # a measurement takes two windows at least: not started unless the budget left
+            # pays for them at the cost per simulated second of the patch's last one
+            # (started anyway, the demo's auto run spent 410 s of a 400 s budget)
+            last = next((e for e in reversed(p.measurements) if not e.cached and e.sim_time_s > 0), None)
+            need = 0.0 if last is None else last.wall_s / last.sim_time_s * MIN_RUN_S
+            if p.wall_s + need >= p.budget_s:
+                return False
         from sph.simulation import SimulationUnstable
         down = design_downstream(self.mine, p.piece, q) if design else self._downstream(p)
         try:
@@ -640,11 +651,20 @@ class HybridModel:
             raise _PatchFailed(err, {}) from err
         if not e.cached:
             p.wall_s += e.wall_s
+        p.measurements.append(e)
+        if not e.usable:
+            # from dry the water was still filling the patch: its shares are no split
+            self.warnings.append(f"closure patch at {p.node!r}: the measurement at {e.q_in:.3g} m3/s ended (its "
+                                 f"budget or {MAX_RUN_S:.0f} s ran out) after {e.sim_time_s:.0f} s with "
+                                 f"{e.outflow_fraction:.0%} of its inflow leaving, under the "
+                                 f"{USABLE_OUTFLOW:.0%} that shows a split; it is not used, and the patch "
+                                 f"measures no more")
+            p.measuring_stopped = True
+            return False
         if not e.steady:
             self.warnings.append(f"closure patch at {p.node!r}: not quasi-steady after {e.sim_time_s:.0f} s at "
                                  f"{e.q_in:.3g} m3/s (its budget or {MAX_RUN_S:.0f} s ran out); its last 10 s "
                                  f"are used")
-        p.measurements.append(e)
         p.table.add(e)
         return True
 
@@ -713,7 +733,9 @@ class HybridModel:
             if not self._measure(p, q_next, t0) and not getattr(p, "_warned", False):
                 p._warned = True
                 self.warnings.append(f"closure patch at {p.node!r}: conditions left the measured range at "
-                                     f"t = {t0:.0f} s and the detail budget is spent; the nearest measurement is used")
+                                     f"t = {t0:.0f} s and no new measurement could be made (what is left of the "
+                                     f"patch's detail budget does not pay for one, or a measurement showed no "
+                                     f"split); the nearest measurement is used")
         out = sg.step(w_in, dt, down, openings)
         p.q_smooth = sg.q_smooth
         for i in p.interfaces:

@@ -289,6 +289,57 @@ def test_a_junction_table_sends_nothing_into_a_dead_end_that_has_filled(monkeypa
     assert h.outflow_volume >= 0.7 * h.inflow_volume
 
 
+def test_a_measurement_that_saw_no_split_is_not_used_and_the_patch_measures_no_more(monkeypatch):
+    # Cut short by its budget, a measurement from dry at a low inflow had passed nothing
+    # out of the patch (the demo's auto run: 10 s at 0.46-0.97 m^3/s) and its split had
+    # fallen back to equal shares, which the table then used. Under half the inflow out
+    # (USABLE_OUTFLOW), it must not enter the table; the node stays the network's, the
+    # summary says so, and no further measurement is started.
+    import coupling.closure as closure
+    from coupling.hybrid import HybridModel
+
+    calls = []
+
+    def measured(piece, q, downstream, **kw):
+        calls.append(q)
+        e = entry(q, {"H": 1.0}, 2.0)
+        e.steady, e.outflow_fraction = False, 0.1
+        return e
+
+    monkeypatch.setattr(closure, "measure", measured)
+    h = HybridModel(heading(), Scenario(duration=60.0), Settings(), ["IN"], dx=DX, modes={"IN": "closure"})
+    h.advance_to(60.0)
+    p = h.patches[0]
+    assert len(calls) == 1 and p.measuring_stopped
+    assert not p.table.entries and p.phase == "network"
+    assert any("10% of its inflow leaving" in w and "not used" in w for w in h.warnings)
+    assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
+
+
+def test_a_measurement_the_budget_left_cannot_pay_for_is_not_started(monkeypatch):
+    # Two windows (MIN_RUN_S) are the least a measurement runs; at the cost per simulated
+    # second of the patch's last measurement (here 50 s of wall time for 10 s), 30 s of
+    # budget left cannot pay for them, so the table keeps what it has.
+    import coupling.closure as closure
+    from coupling.hybrid import HybridModel
+
+    calls = []
+
+    def measured(piece, q, downstream, **kw):
+        calls.append(kw["wall_limit_s"])
+        e = entry(q, {"H": 1.0}, 2.0)
+        e.wall_s, e.sim_time_s = 50.0, 10.0
+        return e
+
+    monkeypatch.setattr(closure, "measure", measured)
+    h = HybridModel(heading(), Scenario(duration=60.0), Settings(), ["IN"], dx=DX, modes={"IN": "closure"},
+                    budget_s=80.0)
+    p = h.patches[0]
+    assert h._measure(p, 1.0, 0.0) and p.wall_s == 50.0
+    assert not h._measure(p, 0.5, 10.0)
+    assert calls == [80.0]
+
+
 @pytest.fixture(scope="module")
 def closure_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("closure")
@@ -310,6 +361,9 @@ def test_a_closure_patch_conserves_water_and_reuses_its_measurement(closure_cach
     assert e.q_in == pytest.approx(1.0, rel=0.05) and not e.cached and e.wall_s > 0
     # one outflow roadway takes everything; the junction holds water
     assert e.shares == {"H": pytest.approx(1.0, abs=1e-12)} and e.stored_m3 > 1.0
+    # quasi-steady: its last window passes the inflow to 5 %, the one before still rose
+    # (0.94 of the inflow over both, measured); never more out than in
+    assert e.usable and 0.9 < e.outflow_fraction <= 1.05
     (itf,) = p.interfaces
     assert abs(itf.mismatch_m3) <= 1e-12 * h.inflow_volume
     assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
