@@ -16,6 +16,7 @@ import numpy as np
 
 import mines
 from mines import sections
+from mines.measures import node_arrays, roadway_lengths, roadway_volume
 from mines.model import NODE_KINDS, Mine
 
 LOWEST_SHOWN = 5
@@ -24,37 +25,6 @@ INRUSH_HORIZON = 24 * 3600.0    # s: inrush volume is reported over the first da
 
 
 # ----------------------------------------------------------------------- per-item arrays
-def node_arrays(mine: Mine) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Node x, y, z (m) as arrays, in the mine's node order."""
-    xyz = np.array([(n.x, n.y, n.z) for n in mine.nodes], dtype=float).reshape(-1, 3)
-    return xyz[:, 0], xyz[:, 1], xyz[:, 2]
-
-
-def roadway_lengths(mine: Mine, index: dict[str, int]) -> np.ndarray:
-    """Length (m) of each roadway: the given one, else the 3D distance between its inverts."""
-    x, y, z = node_arrays(mine)
-    a = np.fromiter((index[r.from_node] for r in mine.roadways), dtype=np.int64, count=len(mine.roadways))
-    b = np.fromiter((index[r.to_node] for r in mine.roadways), dtype=np.int64, count=len(mine.roadways))
-    off = np.array([(r.offset_from, r.offset_to) for r in mine.roadways], dtype=float).reshape(-1, 2)
-    given = np.array([np.nan if r.length is None else r.length for r in mine.roadways], dtype=float)
-    dz = (z[a] + off[:, 0]) - (z[b] + off[:, 1])
-    geometric = np.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2 + dz ** 2)
-    return np.where(np.isnan(given), geometric, given)
-
-
-def roadway_full_areas(mine: Mine) -> np.ndarray:
-    """Full cross-section area (m^2) of each roadway (profiles are shared, so computed once each)."""
-    # keyed by object identity: hashing a frozen dataclass per roadway costs more than the lookup saves
-    cache: dict[int, float] = {}
-    out = np.empty(len(mine.roadways))
-    for k, r in enumerate(mine.roadways):
-        a = cache.get(id(r.section))
-        if a is None:
-            a = cache[id(r.section)] = sections.full_area(*r.section.params)
-        out[k] = a
-    return out
-
-
 def component_sizes(mine: Mine, index: dict[str, int]) -> list[tuple[int, str]]:
     """(size, a member) of each connected component through roadways and pumps, largest first."""
     from scipy.sparse import coo_matrix
@@ -109,7 +79,7 @@ def mine_summary(mine: Mine, report: mines.ValidationReport, read_warnings: list
     index = mine.node_index()
     x, y, z = node_arrays(mine)
     lengths = roadway_lengths(mine, index)
-    volume = float(np.sum(lengths * roadway_full_areas(mine)))
+    volume = roadway_volume(mine, index)
     kinds = Counter(n.kind for n in mine.nodes)
     shapes = Counter(r.section.shape for r in mine.roadways)
     order = np.lexsort((np.arange(len(z)), z))[:LOWEST_SHOWN]

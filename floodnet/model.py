@@ -540,7 +540,7 @@ class FloodModel:
         c = self._confined
         if c is None or c["forced_m3"] <= 1e-3 * c["storage_m3"]:
             return None
-        from mines.validate import highest_roof
+        from mines.measures import highest_roof
         t = c["since_s"]
         when = f"t = {t:,.0f} s ({t / 3600:.2f} h)"
         return (f"{self.mine.source}: by {when} the mine was full everywhere (every roadway, node "

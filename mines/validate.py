@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import MineValidationError
+from .measures import water_capacity
 from .model import NODE_KINDS, Mine
 from .sections import validate_shape
 
@@ -164,13 +165,14 @@ def validate(mine: Mine) -> ValidationReport:
             # of a mine in parts (said above), only a part the file's inrushes reach; a lone
             # node without roadways holds nothing
             reached = len(comps) == 1 or bool(inrush_at & set(comp))
-            if reached and not _has_exit(mine, comp) and water_capacity(mine, comp) > 0.0:
+            holds = water_capacity(mine, comp) if reached and not _has_exit(mine, comp) else 0.0
+            if holds > 0.0:
                 part = ("the mine" if len(comps) == 1 else
                         f"the part of {len(comp)} node{'s' if len(comp) > 1 else ''} "
                         f"({', '.join(comp[:4])}{', ...' if len(comp) > 4 else ''})")
                 warn(f"{mine.source}: water that enters {part} cannot leave it: it has no outlet or shaft_top "
                      f"node and no pump out of the mine. Its roadways and sumps hold about "
-                     f"{water_capacity(mine, comp):,.0f} m3; once they are full, the forecast's levels there are "
+                     f"{holds:,.0f} m3; once they are full, the forecast's levels there are "
                      f"no longer physical (the forecast says when). Add the mine's way out if it has one")
     return rep
 
@@ -181,29 +183,6 @@ def _has_exit(mine: Mine, nodes) -> bool:
     ids = set(nodes)
     return (any(n.kind in ("outlet", "shaft_top") for n in mine.nodes if n.id in ids)
             or any(p.to_node is None and p.node in ids for p in mine.pumps))
-
-
-def highest_roof(mine: Mine) -> float:
-    """The highest roof (m) in the mine: over its roadways' ends and its storage chambers'
-    top rows -- above it no water can stand unconfined."""
-    idx = mine.node_index()
-    tops = [max(mine.nodes[idx[r.from_node]].z + r.offset_from, mine.nodes[idx[r.to_node]].z + r.offset_to)
-            + r.section.height for r in mine.roadways]
-    tops += [n.z + float(n.storage.depth[-1]) for n in mine.nodes if n.kind == "storage" and n.storage is not None]
-    return max(tops, default=max((n.z for n in mine.nodes), default=0.0))
-
-
-def water_capacity(mine: Mine, nodes=None) -> float:
-    """Water (m^3) the roadways and storage chambers among ``nodes`` (all by default)
-    hold when full to their roofs: each roadway's full section times its length, each
-    chamber's table at its top row.  Junctions add nothing of their own."""
-    ids = None if nodes is None else set(nodes)
-    idx = mine.node_index()
-    vols = [r.section.full_area * mine.roadway_length(r, idx) for r in mine.roadways
-            if ids is None or r.from_node in ids]
-    vols += [n.storage.volume(float(n.storage.depth[-1])) for n in mine.nodes
-             if n.kind == "storage" and n.storage is not None and (ids is None or n.id in ids)]
-    return math.fsum(vols)
 
 
 def check(mine: Mine) -> list[str]:

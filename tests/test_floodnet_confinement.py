@@ -18,7 +18,8 @@ import numpy as np
 
 from floodnet.model import FloodModel, Scenario, Settings
 from mines import CrossSection, Hydrograph, Inrush, Mine, Node, Roadway, StorageCurve
-from mines.validate import highest_roof, validate, water_capacity
+from mines.measures import highest_roof, water_capacity
+from mines.validate import validate
 
 from floodnet_cases import straight
 
