@@ -327,6 +327,8 @@ def main():
         report(out, Path(args.out).with_suffix(".png"))
         return
     old = json.loads(Path(args.out).read_text()) if Path(args.out).exists() else {}
+    if args.only_hybrid and not all(n in old.get("scenes", {}) for n in args.scenes):
+        sys.exit(f"--only-hybrid needs every scene's earlier results in {args.out}; run the whole study first")
     out = {"machine": machine_facts(), "load_start": load_average(), "dx_sph_m": args.dx,
            "duration_s": args.duration, "avg_window_s": AVG_S, "coupling_interval_s": args.interval, "scenes": {}}
     for name in args.scenes:
@@ -335,6 +337,9 @@ def main():
         res = {"patch_node": node, "probes": [{"roadway": r, "from_node_m": s} for r, s in points]}
         print(f"## {name}: patch at {node}, probes {points}", flush=True)
         if args.only_hybrid:
+            # the reused rows keep the machine and commit they were measured with
+            out["machine_hybrid_rows"] = out["machine"]
+            out["machine"] = old.get("machine", out["machine"])
             out["note"] = (f"online hybrid rows rerun on {time.strftime('%Y-%m-%d')} (--only-hybrid); the other "
                            f"rows are those of the run that began at load {old.get('load_start')}")
             res = dict(old["scenes"][name])

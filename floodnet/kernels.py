@@ -1378,16 +1378,14 @@ def slot_areas(net, out):
 
 
 @jit
-def open_volumes(net, eta, V, is_unknown, slot_area):
-    """How many of the model's unknown volumes are dry or have a free surface (a plan
-    area at their level above their slot's): 0 means the water is confined everywhere."""
-    n = 0
+def any_open_volume(net, eta, V, is_unknown, slot_area):
+    """Whether any of the model's unknown volumes is dry or has a free surface (a plan
+    area at its level above its slot's); False means the water is confined everywhere.
+    Dry volumes come first in a mine that is filling, so the scan usually stops at once."""
     for v in range(len(V)):
-        if not is_unknown[v]:
-            continue
-        if V[v] <= 0.0 or _vol(v, eta[v], net)[1] > slot_area[v] * (1.0 + 1e-6) + 1e-12:
-            n += 1
-    return n
+        if is_unknown[v] and (V[v] <= 0.0 or _vol(v, eta[v], net)[1] > slot_area[v] * (1.0 + 1e-6) + 1e-12):
+            return True
+    return False
 
 
 @jit

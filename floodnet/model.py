@@ -523,7 +523,7 @@ class FloodModel:
         roadways' pressure slot (``Settings.celerity``), and the levels that follow are
         the slot's, not a forecast.  Checked at the end of every ``advance_to``."""
         if self._confined is None:
-            if self.inflow_volume <= 0.0 or K.open_volumes(self._net_t, self.eta, self.V, self._is_unknown,
+            if self.inflow_volume <= 0.0 or K.any_open_volume(self._net_t, self.eta, self.V, self._is_unknown,
                                                            self._slot_area):
                 return
             self._confined = {"since_s": self.time, "storage_m3": self.storage_volume(), "forced_m3": 0.0,
@@ -534,11 +534,11 @@ class FloodModel:
 
     def confinement_warning(self) -> str | None:
         """The warning for a run that forced water into a mine already full everywhere,
-        or None.  Forced water above 1e-3 of what the mine held is more than a 100 m rise
-        of head compresses into it at a 1000 m/s wave speed (dV/V = g dH / a^2): past
-        that the levels are the slot's, not the rock's."""
+        or None.  Forced water above g 100 m / a^2 of what the mine held (1e-3 at the
+        default a = 1000 m/s) is more than a 100 m rise of head compresses into it
+        (dV/V = g dH / a^2): past that the levels are the slot's, not the rock's."""
         c = self._confined
-        if c is None or c["forced_m3"] <= 1e-3 * c["storage_m3"]:
+        if c is None or c["forced_m3"] <= K.G * 100.0 / self.settings.celerity ** 2 * c["storage_m3"]:
             return None
         from mines.measures import highest_roof
         t = c["since_s"]

@@ -38,6 +38,7 @@ import numpy as np
 
 from mines import Mine, sections
 from mines.errors import MineError
+from mines.measures import node_crowns
 
 CELL, SHAFT, BOX, STORAGE, FIXED, FREE = 0, 1, 2, 3, 4, 5
 FACE_NORMAL, FACE_SHAFT = 0, 1
@@ -155,11 +156,7 @@ def build_network(mine: Mine, dx_target: float = 20.0, celerity: float = 1000.0)
     idx = mine.node_index()
     nn = len(mine.nodes)
     a2 = celerity ** 2
-    crown = np.zeros(nn)
-    for r in mine.roadways:
-        for nid, off in ((r.from_node, r.offset_from), (r.to_node, r.offset_to)):
-            crown[idx[nid]] = max(crown[idx[nid]], off + r.section.height)
-    crown[crown == 0] = 3.0
+    crown = node_crowns(mine, idx)
 
     # parts of each node, collected first; cells follow the nodes
     node_parts: list[list[tuple]] = [[] for _ in range(nn)]

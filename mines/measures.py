@@ -57,18 +57,36 @@ def roadway_volume(mine: Mine, index: dict[str, int] | None = None) -> float:
     return float(np.sum(roadway_lengths(mine, index) * roadway_full_areas(mine)))
 
 
+def node_crowns(mine: Mine, index: dict[str, int] | None = None) -> np.ndarray:
+    """Height (m) of each node's roof above its floor: the highest roadway roof that
+    meets it (offset plus section height), 3 m where none does."""
+    index = mine.node_index() if index is None else index
+    crown = np.zeros(len(mine.nodes))
+    for r in mine.roadways:
+        for nid, off in ((r.from_node, r.offset_from), (r.to_node, r.offset_to)):
+            k = index[nid]
+            crown[k] = max(crown[k], off + r.section.height)
+    crown[crown == 0] = 3.0
+    return crown
+
+
 def water_capacity(mine: Mine, nodes=None) -> float:
-    """Water (m^3) the roadways and storage chambers among ``nodes`` (all by default) hold
-    when full to their roofs: each roadway's full section times its length (counted with
-    its from node), each chamber's table at its top row. Junctions add nothing of their own."""
+    """Water (m^3) the roadways and chambers among ``nodes`` (all by default) hold when
+    full to their roofs: each roadway's full section times its length (counted with its
+    from node), each storage chamber's table at its top row, and each junction given a plan
+    ``area`` that area up to its crown (``node_crowns``), as the network model stores it."""
     index = mine.node_index()
     vol = roadway_lengths(mine, index) * roadway_full_areas(mine)
-    chambers = [n for n in mine.nodes if n.kind == "storage" and n.storage is not None]
-    if nodes is not None:
-        ids = set(nodes)
+    crown = node_crowns(mine, index)
+    ids = None if nodes is None else set(nodes)
+    if ids is not None:
         vol = vol[np.fromiter((r.from_node in ids for r in mine.roadways), dtype=bool, count=len(mine.roadways))]
-        chambers = [n for n in chambers if n.id in ids]
-    return math.fsum([*vol.tolist(), *(n.storage.volume(float(n.storage.depth[-1])) for n in chambers)])
+    inside = [k for k, n in enumerate(mine.nodes) if ids is None or n.id in ids]
+    chambers = [mine.nodes[k].storage.volume(float(mine.nodes[k].storage.depth[-1])) for k in inside
+                if mine.nodes[k].kind == "storage" and mine.nodes[k].storage is not None]
+    rooms = [float(mine.nodes[k].area) * crown[k] for k in inside
+             if mine.nodes[k].area is not None and mine.nodes[k].kind not in ("outlet", "shaft_top")]
+    return math.fsum([*vol.tolist(), *chambers, *rooms])
 
 
 def highest_roof(mine: Mine) -> float:

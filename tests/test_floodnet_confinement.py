@@ -103,6 +103,16 @@ def test_a_mine_with_no_way_out_is_named_with_what_it_holds():
     assert not [w for w in validate(with_outlet).warnings if "cannot leave" in w]
 
 
+def test_what_a_mine_is_said_to_hold_is_what_the_network_model_holds_full():
+    """The reading warning's capacity and the model's full volumes are one measure: the
+    roadway's 1,200 m^3 plus a junction room of 50 m^2 up to the 3 m crown."""
+    m = straight(length=100.0, width=4.0, height=3.0, n=0.03, inflow=1.0)
+    m.nodes[0] = Node("A", 0.0, 0.0, 0.0, "junction", area=50.0)
+    net = FloodModel(m, Scenario(duration=10.0)).net
+    assert water_capacity(m) == pytest.approx(1350.0, rel=1e-12)
+    assert water_capacity(m) == pytest.approx(float(np.sum(net.vfull[np.isfinite(net.vfull)])), rel=1e-12)
+
+
 def test_water_forced_into_a_full_mine_is_reported_and_not_before():
     """1 m^3/s into the closed 1,200 m^3 heading. For 20 minutes the water has a free
     surface and nothing is said. After that every volume is full; what flows in after

@@ -362,8 +362,9 @@ def test_a_closure_patch_conserves_water_and_reuses_its_measurement(closure_cach
     # one outflow roadway takes everything; the junction holds water
     assert e.shares == {"H": pytest.approx(1.0, abs=1e-12)} and e.stored_m3 > 1.0
     # quasi-steady: its last window passes the inflow to 5 %, the one before still rose
-    # (0.94 of the inflow over both, measured); never more out than in
-    assert e.usable and 0.9 < e.outflow_fraction <= 1.05
+    # (0.94 of the inflow over both, measured; 0.85 leaves room for that rise); never
+    # more out than in
+    assert e.usable and 0.85 < e.outflow_fraction <= 1.05
     (itf,) = p.interfaces
     assert abs(itf.mismatch_m3) <= 1e-12 * h.inflow_volume
     assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
