@@ -49,6 +49,11 @@ ERR_DT = 3
 # call, which was half of the run time (perf: `lock incq/decq` in NRT_incref/decref);
 # without it a step of the 10,000-roadway mine takes 1.3 ms instead of 6.9 ms, with
 # bitwise-identical results. An allocation added here fails to compile, not silently.
+#: a drop runs implicit once the water reaching it stands this fraction of the roadway's
+#: height deep (below, explicit: the faces' symmetric linearisation would tie it to the
+#: level below, and into a small junction the drop then pulses)
+DROP_IMPLICIT = 0.9
+
 jit = nb.njit(cache=True, _nrt=False)
 
 
@@ -378,6 +383,11 @@ def _face_geometry(f, net, eta, Q, ymean, limiter):
             A = sections.full_area(shp, w, h, top)
             qp, dq = surcharged_brink(qc, A, eta[up] - zf - h)
             return 3, sgn, A, Rh, dq, sgn * qp
+        if eta[up] - zf > DROP_IMPLICIT * h:
+            # nearly full: implicit below the roof too, so that the switch to the surcharged
+            # rule happens inside one implicit solve (the explicit rule's steps towards the
+            # roof are cut in step so that none overshoots into the slot)
+            return 3, sgn, A, Rh, 1.5 * qc / y, sgn * qc
         return 2, sgn, A, Rh, T, sgn * qc
     # a normal face: the flow area from the limited face depth. The overfalls above keep
     # the upwind depth, which their critical-flow rules are written for, and so does the
@@ -410,6 +420,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     bc_level = net[4]
     is_unknown = topo[7]
     n_nodes = topo[8]
+    vfull = net[6]
     (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src) = st
     (E, Xr, Xa, Xb, cp, dinv, ndiag, nrhs, w_ab, w_ba, cz, cpv, cq, cr) = wk[0]
     (b, Dg, Fres, delta, etak, V2k, P2k, outv, r_list_buf, n_list_buf, in_list) = wk[1]
@@ -516,6 +527,18 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
                     if vkind[up] < FIXED and V[up] > 0.0 and qx != 0.0 and max(0.5 * V[up] / abs(qx), 1e-3) < dt:
                         dt = max(0.5 * V[up] / abs(qx), 1e-3)
                         lim = up
+                    if fdrop[f] and up >= n_nodes and vfull[up] < 1e300:
+                        # ... and, filling a closed roadway towards its drop, at most half
+                        # the room left below the roof (a step that overfilled it ran on into
+                        # the slot: heads of hundreds of metres for a step); the face turns
+                        # implicit before the roof (DROP_IMPLICIT), so the steps stay finite
+                        fo = f - 1 if f > 0 and (fR[f - 1] == up or fL[f - 1] == up) else f + 1
+                        q_in = Q[fo] if fR[fo] == up else -Q[fo]
+                        excess = q_in - abs(qx)
+                        room = vfull[up] - V[up]
+                        if excess > 0.0 and room > 0.0 and max(0.5 * room / excess, 1e-3) < dt:
+                            dt = max(0.5 * room / excess, 1e-3)
+                            lim = up
     if dt <= 0.0:
         return ERR_DT, dt, lim
 

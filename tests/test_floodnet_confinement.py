@@ -62,6 +62,11 @@ def test_a_surcharged_roadway_leaves_over_its_brink_like_an_orifice(brink):
     model = run_to(FloodModel(m, Scenario(duration=600, report_interval=60), Settings(dx=2.0)), 600.0, 60.0)
     # mass to rounding, whichever rule the brink used
     assert abs(model.mass_balance_error()) <= 1e-12 * model.inflow_volume
+    # filling never overshoots into the slot: the highest level the run reports at the
+    # inflow end is within 10 % of the steady one (4 % measured for both brinks: the surge
+    # as the roadway fills). A drop that switched from its explicit rule only at the roof
+    # reported 420 m here for a step.
+    assert model.summary().max_water_depth[0] <= 1.1 * float(model.node_level()[0])
     A, R = w * h, w * h / (2 * (w + h))
     qc = A * math.sqrt(G * h)                          # critical flow of the full rectangle, E = 1.5 h
     exit_head = h + (Q * Q - qc * qc) / (2 * G * A * A)
