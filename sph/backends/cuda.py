@@ -60,6 +60,45 @@ RECORD_NEAR = False
 RESIDENT = True
 
 SIMULATOR = bool(_cuda_config.ENABLE_CUDASIM)
+
+
+def _lock_simulator_shared_arrays():
+    """numba-cuda's simulator (0.30) runs each GPU thread as a Python thread and makes a
+    block's shared array on the first ``cuda.shared.array`` call at a source line, by an
+    unlocked look-up-then-create. Two threads that both miss make two arrays, each then
+    writes its own, and the scans here read a neighbour's slot from an uninitialised one:
+    the occasional garbage index (~7.5e18) the simulator test failed with. The same method,
+    under a lock (the caller is found the same way, two frames up)."""
+    import sys
+    import threading
+    import traceback
+
+    from numba.cuda import types
+    from numba.cuda.np import numpy_support
+    from numba.cuda.simulator import kernelapi
+
+    lock = threading.Lock()
+
+    def array(self, shape, dtype, alignment=None):
+        if alignment is not None:
+            raise RuntimeError("Array alignment is not supported in cudasim")
+        if isinstance(dtype, types.Type):
+            dtype = numpy_support.as_dtype(dtype)
+        if shape == 0:
+            count = self._dynshared_size // dtype.itemsize
+            return np.frombuffer(self._dynshared.data, dtype=dtype, count=count)
+        caller = traceback.extract_stack(sys._getframe())[-2][0:2]
+        with lock:
+            res = self._allocations.get(caller)
+            if res is None:
+                res = self._allocations[caller] = np.empty(shape, dtype)
+        return res
+
+    kernelapi.FakeCUDAShared.array = array
+
+
+if SIMULATOR:
+    _lock_simulator_shared_arrays()
 #: threads per block: 128 keeps the register-heavy pair kernels at full
 #: occupancy; the simulator runs each thread as a Python thread, so it gets
 #: small blocks (which also makes the scans recurse on test-sized arrays)
