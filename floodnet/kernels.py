@@ -37,6 +37,11 @@ G = 9.81
 H_EPS = 1.0e-5          # m, depth below which a face carries no flow (a dry floor)
 WEIR_C = 0.5443         # (2/3)^(3/2): critical flow over a broad crest, Q = C B sqrt(g) H^1.5
 
+#: a drop runs implicit once the water reaching it stands this fraction of the roadway's
+#: height deep (below, explicit: the faces' symmetric linearisation would tie it to the
+#: level below, and into a small junction the drop then pulses)
+DROP_IMPLICIT = 0.9
+
 # status codes returned by the loop
 OK = 0
 ERR_NEWTON = 1
@@ -49,11 +54,6 @@ ERR_DT = 3
 # call, which was half of the run time (perf: `lock incq/decq` in NRT_incref/decref);
 # without it a step of the 10,000-roadway mine takes 1.3 ms instead of 6.9 ms, with
 # bitwise-identical results. An allocation added here fails to compile, not silently.
-#: a drop runs implicit once the water reaching it stands this fraction of the roadway's
-#: height deep (below, explicit: the faces' symmetric linearisation would tie it to the
-#: level below, and into a small junction the drop then pulses)
-DROP_IMPLICIT = 0.9
-
 jit = nb.njit(cache=True, _nrt=False)
 
 
