@@ -22,8 +22,10 @@ _jit = nb.njit(cache=True)
 
 @_jit
 def plan_width(shape, w, h, top, y):
-    """dA/dy of a closed section (m): the free-surface width below the roof, 0 above it."""
-    if y <= 0.0 or y >= h:
+    """dA/dy of a closed section (m): the free-surface width below the roof, 0 above it.
+    At the floor (y = 0) it is the floor's width, the rate at which the first water
+    spreads (the right-hand derivative: see ``part_volume_and_area``)."""
+    if y < 0.0 or y >= h:
         return 0.0
     return sections.top_width(shape, w, h, top, y)
 
@@ -35,7 +37,7 @@ def cell_volume_and_area(shape, w, h, top, z0, z1, dx, pslot, eta):
     dz = z1 - z0
     if dz <= 1e-9 * max(h, 1.0):
         y = eta - z0
-        if y <= 0.0:
+        if y < 0.0:
             return 0.0, 0.0
         V = dx * sections.wetted_area(shape, w, h, top, y)
         P = dx * plan_width(shape, w, h, top, y)
@@ -66,8 +68,9 @@ def cell_volume_and_area(shape, w, h, top, z0, z1, dx, pslot, eta):
 @_jit
 def storage_volume_and_area(tab_d, tab_a, k0, k1, y, slot):
     """(V, P) of a storage chamber: plan area linear in depth between table rows, a roof
-    at the last row's depth and a slot of plan area ``slot`` above it."""
-    if y <= 0.0:
+    at the last row's depth and a slot of plan area ``slot`` above it. At the floor the
+    area is the floor's (``part_volume_and_area``)."""
+    if y < 0.0:
         return 0.0, 0.0
     V = 0.0
     for k in range(k0, k1 - 1):
@@ -86,11 +89,20 @@ def storage_volume_and_area(tab_d, tab_a, k0, k1, y, slot):
 
 @_jit
 def part_volume_and_area(kind, z0, z1, length, height, shape, w, top, slot, eta):
-    """(V, P) of one part of a volume: a sloping roadway piece, a shaft piece or a chamber."""
+    """(V, P) of one part of a volume: a sloping roadway piece, a shaft piece or a chamber.
+
+    At its floor a part with a level floor reports the plan area just above it (the
+    right-hand derivative of V), not 0. A dry volume stands at its floor, and Newton's
+    step from there with the left-hand 0 (regularised to DG_MIN) overshoots a rounding
+    residue of water (2e-14 m^3 in a shaft junction) to 2e-5 m, whose return step lands
+    back on the floor when the root lies closer to it than the level's rounding: a
+    2-cycle that stopped a forecast (tests/test_floodnet_hard_cases.py). Any value in
+    [left, right] is a subgradient of the convex V1, so the monotone convergence of the
+    nested Newton is kept."""
     if kind == CELL:
         return cell_volume_and_area(shape, w, height, top, z0, z1, length, slot, eta)
     y = eta - z0
-    if y <= 0.0:
+    if y < 0.0:
         return 0.0, 0.0
     if kind == SHAFT:
         afull = sections.full_area(shape, w, height, top)

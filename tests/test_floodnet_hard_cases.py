@@ -9,6 +9,8 @@ import pytest
 from mines import CrossSection, Hydrograph, Inrush, Mine, Node, Pump, Roadway, StorageCurve
 from floodnet.model import LIMITERS, FloodModel, Scenario, Settings
 
+from mines.synthetic import synthetic
+
 from floodnet_cases import straight
 
 ARCH = CrossSection("arch", 4.0, 3.5)
@@ -55,6 +57,49 @@ def test_water_falling_down_a_300_m_shaft_into_a_dry_roadway(limiter):
     assert np.isfinite(res.summary.arrival_time[ids.index("E")])
     # the shaft does not fill: the water cascades through it
     assert res.series("node_level")[-1, ids.index("BOT")] < 5.0
+
+
+def test_water_rising_up_a_shaft_into_the_dry_junction_of_the_level_above():
+    """10 m^3/s into a generated 100-roadway mine (seed 2) fills its lower level and rises
+    up the shaft to the junction of the level above at about 2 h. That dry junction held a
+    rounding residue of water (2e-14 m^3), and the level solver cycled between its floor,
+    where the plan area was taken as 0, and 2e-5 m above it, where it is the shaft's
+    16 m^2: the forecast stopped at t = 7225.5 s. With the floor's own plan area at the
+    floor the solve converges and the water runs on out of the adit."""
+    m = synthetic(100, seed=2)
+    for r in m.inrushes:
+        r.hydrograph = Hydrograph("constant", rate=10.0)
+    # 12.5 m cells, reported every 10 minutes: the step sequence that met the cycle
+    fm = FloodModel(m, Scenario(duration=4 * 3600.0, report_interval=600.0), Settings(dx=12.5))
+    for t in np.arange(600.0, 9000.0 + 1.0, 600.0):
+        fm.advance_to(float(t))
+    assert np.all(np.isfinite(fm.eta)) and np.all(fm.V >= 0.0)
+    assert abs(fm.mass_balance_error()) <= 1e-10 * fm.inflow_volume
+    # the level above is reached through its shaft junction, and water leaves the mine
+    ids = [nd.id for nd in m.nodes]
+    assert np.isfinite(fm.summary().arrival_time[ids.index("L1_SHAFT")])
+    assert fm.outflow_volume > 0.0
+
+
+def test_a_level_floor_spreads_the_first_water_over_its_whole_plan_area():
+    """dV/deta at the floor of a vertical shaft piece, a chamber and a level rectangular
+    cell is the plan area just above it (the right-hand derivative), and V is 0 there:
+    the first water over a level floor spreads over all of it."""
+    from floodnet.geometry import part_volume_and_area, storage_volume_and_area
+    from floodnet.network import BOX, CELL, SHAFT
+    from mines import sections
+    circ, rect = sections.CIRCLE, sections.RECTANGLE
+    z0 = 118.49241666666666
+    shaft = part_volume_and_area(SHAFT, z0, z0 + 6.0, 6.0, 4.5, circ, 4.5, 0.0, 0.0, z0)
+    assert shaft == (0.0, pytest.approx(math.pi * 4.5 ** 2 / 4, rel=1e-12))
+    box = part_volume_and_area(BOX, z0, z0, 50.0, 3.0, rect, 0.0, 0.0, 0.0, z0)
+    assert box == (0.0, 50.0)
+    cell = part_volume_and_area(CELL, z0, z0, 12.5, 3.0, rect, 4.0, 0.0, 0.0, z0)
+    assert cell == (0.0, 50.0)
+    sump = storage_volume_and_area(np.array([0.0, 30.0]), np.array([80.0, 80.0]), 0, 2, 0.0, 0.0)
+    assert sump == (0.0, 80.0)
+    # and below the floor nothing
+    assert part_volume_and_area(SHAFT, z0, z0 + 6.0, 6.0, 4.5, circ, 4.5, 0.0, 0.0, z0 - 1e-9) == (0.0, 0.0)
 
 
 def test_fifty_roadways_meeting_at_one_node(limiter):
