@@ -275,7 +275,8 @@ class Mine:
         idx = index or self.node_index()
         a, b = self.nodes[idx[r.from_node]], self.nodes[idx[r.to_node]]
         za, zb = a.z + r.offset_from, b.z + r.offset_to
-        return math.sqrt((a.x - b.x) ** 2 + (a.y - b.y) ** 2 + (za - zb) ** 2)
+        # hypot: no overflow of the squares for coordinates that validation will refuse
+        return math.hypot(a.x - b.x, a.y - b.y, za - zb)
 
     def graph(self):
         import networkx as nx
@@ -316,9 +317,12 @@ def hydrograph_from_spec(spec: dict, where: str) -> Hydrograph:
         if v is None:
             raise MineError(f"{where}: hydrograph of kind {kind!r} needs '{key}'")
         try:
+            if isinstance(v, bool):   # TOML true/false: float(True) would be 1 m^3/s
+                raise TypeError
             v = float(v)
         except (TypeError, ValueError):
-            raise MineError(f"{where}: '{key}' must be a number, got {v!r}") from None
+            shown = repr(v) if isinstance(v, str) else str(v).lower() if isinstance(v, bool) else str(v)
+            raise MineError(f"{where}: '{key}' must be a number, got {shown}") from None
         if not math.isfinite(v):
             raise MineError(f"{where}: '{key}' must be finite, got {v!r}")
         if positive and v <= 0:
@@ -341,9 +345,17 @@ def hydrograph_from_spec(spec: dict, where: str) -> Hydrograph:
         table = spec.get("table")
         if not table or len(table) < 2:
             raise MineError(f"{where}: a 'table' hydrograph needs at least two [time_s, rate_m3s] rows")
-        arr = np.asarray(table, dtype=float)
-        if arr.ndim != 2 or arr.shape[1] != 2:
-            raise MineError(f"{where}: hydrograph table rows must be [time_s, rate_m3s] pairs")
+        rows_ok = all(isinstance(row, (list, tuple)) and len(row) == 2 and not any(isinstance(x, bool) for x in row)
+                      for row in table)
+        try:
+            arr = np.asarray(table, dtype=float) if rows_ok else None
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.ndim != 2 or arr.shape[1] != 2:
+            bad = next((k for k, row in enumerate(table)
+                        if not (isinstance(row, (list, tuple)) and len(row) == 2)), None)
+            at = f" (row {bad + 1}: {table[bad]!r})" if bad is not None else ""
+            raise MineError(f"{where}: hydrograph table rows must be [time_s, rate_m3s] pairs of numbers{at}")
         if not np.all(np.isfinite(arr)):
             raise MineError(f"{where}: hydrograph table holds a NaN or infinite value")
         if np.any(np.diff(arr[:, 0]) <= 0):

@@ -282,6 +282,12 @@ def depth_from_area(shape, width, height, top, area):
     return y
 
 
+# sizes a cross-section can have (m): a 1 cm drain hole to a 1 km cavern; outside that a
+# value is a unit slip, and 1e-300 would divide by zero
+SECTION_MIN_M = 0.01
+SECTION_MAX_M = 1000.0
+
+
 def validate_shape(shape: str, width: float, height: float, top: float | None) -> str | None:
     """Return a message describing what is wrong with a cross-section, or None."""
     if shape not in SHAPE_CODES:
@@ -289,6 +295,9 @@ def validate_shape(shape: str, width: float, height: float, top: float | None) -
     for name, v in (("width", width), ("height", height)):
         if v is None or not math.isfinite(v) or v <= 0.0:
             return f"{name} must be a positive finite number of metres, got {v!r}"
+        if not SECTION_MIN_M <= v <= SECTION_MAX_M:
+            return (f"{name} = {v:g} m is outside {SECTION_MIN_M:g}-{SECTION_MAX_M:g} m; give the cross-section's "
+                    f"size in metres")
     if shape == ARCH or shape == "arch":
         if height < 0.5 * width:
             return (f"an arch needs height >= width/2 (a semicircular roof of radius width/2 on "
@@ -296,6 +305,8 @@ def validate_shape(shape: str, width: float, height: float, top: float | None) -
     if shape == "trapezoid":
         if top is None or not math.isfinite(top) or top <= 0.0:
             return f"a trapezoid needs a positive roof width 'top_width', got {top!r}"
+        if not SECTION_MIN_M <= top <= SECTION_MAX_M:
+            return f"top_width = {top:g} m is outside {SECTION_MIN_M:g}-{SECTION_MAX_M:g} m"
     if shape == "circle" and abs(height - width) > 1e-9 * width:
         return f"a circle has height equal to its diameter (width={width}), got height={height}"
     return None

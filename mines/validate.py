@@ -40,6 +40,14 @@ def _first_at(mine: Mine, item, position: int, kind: str) -> str:
     return f"first defined as {kind} #{position + 1}"
 
 
+# Plausible extents, far beyond any mine's, so that a slip of the exponent is caught here
+# rather than as an overflow or a network of 1e300 cells: coordinates (UTM northings reach
+# 1e7 m), roadway lengths, end offsets.
+COORDINATE_LIMIT_M = 1e8
+LENGTH_LIMIT_M = 1e6
+OFFSET_LIMIT_M = 1e4
+
+
 def _finite(v) -> bool:
     try:
         return v is not None and math.isfinite(float(v))
@@ -62,6 +70,9 @@ def validate(mine: Mine) -> ValidationReport:
         for c in ("x", "y", "z"):
             if not _finite(getattr(n, c)):
                 err(f"{w}: coordinate {c} must be a finite number of metres, got {getattr(n, c)!r}")
+            elif abs(getattr(n, c)) > COORDINATE_LIMIT_M:
+                err(f"{w}: coordinate {c} = {getattr(n, c):g} m is beyond {COORDINATE_LIMIT_M:g} m; give "
+                    f"coordinates in metres of a local or projected system")
         if n.kind not in NODE_KINDS:
             err(f"{w}: unknown node kind {n.kind!r}; use one of {', '.join(NODE_KINDS)}")
         if n.kind == "storage":
@@ -85,6 +96,9 @@ def validate(mine: Mine) -> ValidationReport:
                 err(f"{w}: outlet type must be 'free' or 'fixed', got {n.outlet!r}")
             elif n.outlet == "fixed" and not _finite(n.fixed_level):
                 err(f"{w}: a fixed-level outlet needs a finite 'level' (m), got {n.fixed_level!r}")
+            elif n.outlet == "fixed" and abs(n.fixed_level) > COORDINATE_LIMIT_M:
+                err(f"{w}: fixed level {n.fixed_level:g} m is beyond {COORDINATE_LIMIT_M:g} m; give it in the "
+                    f"mine's elevation datum (m)")
         if n.area is not None and (not _finite(n.area) or n.area <= 0):
             err(f"{w}: junction plan area must be a positive number of m^2, got {n.area!r}")
 
@@ -107,22 +121,36 @@ def validate(mine: Mine) -> ValidationReport:
             err(f"{w}: {msg}")
         if not _finite(r.manning_n) or r.manning_n <= 0:
             err(f"{w}: Manning n must be a positive number (s m^-1/3, ~0.02-0.04 for rock), got {r.manning_n!r}")
+        elif r.manning_n > 1.0:
+            err(f"{w}: Manning n = {r.manning_n:g} s m^-1/3 is beyond any roadway's (rock ~0.02-0.04, a "
+                f"rubble-choked drift ~0.1); give n, not a friction factor or a percentage")
         for name in ("entry_loss", "exit_loss", "offset_from", "offset_to"):
             v = getattr(r, name)
             if not _finite(v) or v < 0:
                 err(f"{w}: {name} must be a finite number >= 0, got {v!r}")
+            elif name.startswith("offset") and v > OFFSET_LIMIT_M:
+                err(f"{w}: {name} = {v:g} m is beyond {OFFSET_LIMIT_M:g} m; an end offset is the height of the "
+                    f"roadway's invert above its node's floor")
         if r.length is not None and (not _finite(r.length) or r.length <= 0):
             err(f"{w}: length must be a positive number of metres, got {r.length!r}")
+        elif r.length is not None and r.length > LENGTH_LIMIT_M:
+            err(f"{w}: length {r.length:g} m is beyond {LENGTH_LIMIT_M:g} m; give it in metres")
         if ends_ok:
             if r.from_node == r.to_node:
                 err(f"{w}: both ends are node {r.from_node!r}; a roadway must join two different nodes")
             elif r.length is None:
                 try:
                     length = mine.roadway_length(r, index)
-                except (TypeError, ValueError):
+                except (TypeError, ValueError, OverflowError):
                     length = float("nan")
-                if not (length > 1e-6):
+                ends = (mine.nodes[index[r.from_node]], mine.nodes[index[r.to_node]])
+                placed = all(_finite(getattr(n, c)) and abs(getattr(n, c)) <= COORDINATE_LIMIT_M
+                             for n in ends for c in ("x", "y", "z"))
+                if placed and not (length > 1e-6):
                     err(f"{w}: its two ends coincide in space (length 0); move a node or give a 'length'")
+                elif placed and length > LENGTH_LIMIT_M:
+                    err(f"{w}: its ends lie {length:g} m apart, beyond {LENGTH_LIMIT_M:g} m; check the nodes' "
+                        f"coordinates (metres)")
 
     pids: set[str] = set()
     for p in mine.pumps:
@@ -134,6 +162,9 @@ def validate(mine: Mine) -> ValidationReport:
             err(f"{w}: suction node {p.node!r} is not in the mine; name an existing node or add it")
         if p.to_node is not None and p.to_node not in index:
             err(f"{w}: delivery node {p.to_node!r} is not in the mine (leave 'to' out to pump out of the mine)")
+        elif p.to_node is not None and p.to_node == p.node:
+            err(f"{w}: delivers to its own suction node {p.node!r}; name the node it lifts to, or leave 'to' out "
+                f"to pump out of the mine")
         c = np.asarray(p.curve, dtype=float)
         if c.ndim != 2 or c.shape[1] != 2 or len(c) < 1 or not np.all(np.isfinite(c)):
             err(f"{w}: curve must be [head_m, flow_m3s] rows of finite numbers")

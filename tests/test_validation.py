@@ -311,3 +311,93 @@ def test_csv_missing_column(tmp_path):
 def test_missing_file(tmp_path):
     path = tmp_path / "absent.toml"
     assert_names(problems(path), path, "no such mine file")
+
+
+# ------------------------------------------------------ values out of any mine's range
+@pytest.mark.parametrize("key, value, fragment", [
+    # a slip of the exponent: refused with the range, not an overflow, a division by zero
+    # or a network of 1e300 cells (which hung building its cells)
+    ("width", "1e300", "width = 1e+300 m is outside 0.01-1000 m"),
+    ("width", "1e-300", "width = 1e-300 m is outside 0.01-1000 m"),
+    ("length", "1e300", "length 1e+300 m is beyond 1e+06 m"),
+    ("offset_to", "1e300", "offset_to = 1e+300 m is beyond 10000 m"),
+    ("manning_n", "1e300", "Manning n = 1e+300 s m^-1/3 is beyond any roadway's"),
+])
+def test_a_roadway_value_beyond_any_mine_is_refused_with_its_range(tmp_path, key, value, fragment):
+    text = BASE + f"{key} = {value}\n"
+    path = write(tmp_path, text)
+    assert_names(problems(path), path, loc(path, text, 'id = "R1"') + ": roadway 'R1'", fragment)
+
+
+@pytest.mark.parametrize("coordinate", ["x", "z"])
+def test_a_coordinate_beyond_any_mine_is_refused(tmp_path, coordinate):
+    """1e300 m used to overflow while the roadway's length was computed (OverflowError)."""
+    text = BASE.replace(f"{coordinate} = 50.0" if coordinate == "x" else "z = -1.0", f"{coordinate} = 1e300")
+    path = write(tmp_path, text)
+    assert_names(problems(path), path, loc(path, text, 'id = "B"') + ": node 'B'",
+                 f"coordinate {coordinate} = 1e+300 m is beyond 1e+08 m")
+
+
+def test_a_boolean_is_not_a_number(tmp_path):
+    """TOML true would have been read as 1 (m^3/s, m): a number is asked for, and said so."""
+    text = BASE + 'width = true\n'
+    path = write(tmp_path, text)
+    assert_names(problems(path), path, "roadway 'R1'", "'width' must be a number, got true")
+    text = BASE + '\n[[inrush]]\nnode = "A"\nrate = true\n'
+    path = write(tmp_path, text, "rate.toml")
+    assert_names(problems(path), path, "inrush at 'A'", "'rate' must be a number, got true")
+
+
+def test_a_short_hydrograph_row_is_named(tmp_path):
+    text = BASE + '\n[[inrush]]\nnode = "A"\nkind = "table"\ntable = [[0.0, 1.0], [600.0, 2.0], [900.0]]\n'
+    path = write(tmp_path, text)
+    assert_names(problems(path), path, "inrush at 'A'", "[time_s, rate_m3s] pairs", "row 3: [900.0]")
+
+
+@pytest.mark.parametrize("addition, fragment", [
+    ('\n[[pump]]\nid = "P"\nnode = "A"\ncurve = [[0.0, 0.3]]\ncapacity = 0.3\n',
+     "pump 'P': has both a 'curve' and a 'capacity'"),
+    ('\n[[inrush]]\nnode = "A"\nfile = "h.csv"\ntable = [[0.0, 1.0], [60.0, 1.0]]\n',
+     "inrush at 'A': has a hydrograph 'file' and also 'table'"),
+])
+def test_two_keys_that_say_the_same_thing_are_refused(tmp_path, addition, fragment):
+    """One would have been ignored without a word."""
+    (tmp_path / "h.csv").write_text("time_s,rate_m3s\n0,1\n60,1\n")
+    text = BASE + addition
+    path = write(tmp_path, text)
+    assert_names(problems(path), path, fragment)
+
+
+def test_a_pump_delivering_to_its_own_suction_node(tmp_path):
+    text = BASE + '\n[[pump]]\nid = "P"\nnode = "A"\nto = "A"\ncapacity = 0.3\n'
+    path = write(tmp_path, text)
+    assert_names(problems(path), path, "pump 'P'", "delivers to its own suction node 'A'")
+
+
+def test_csv_row_with_more_cells_than_columns(tmp_path):
+    """csv.DictReader keeps the extra cells under a None key: they were dropped silently."""
+    (tmp_path / "nodes.csv").write_text("id,x,y,z\nA,0,0,0\nB,50,0,-1,7,8\n")
+    (tmp_path / "roadways.csv").write_text("id,from,to\nR1,A,B\n")
+    path = write(tmp_path, CSV_MINE)
+    assert f"{tmp_path / 'nodes.csv'}:3: 2 more cell(s) than the 4 columns" in problems(path)
+
+
+@pytest.mark.parametrize("what", ["mine", "table", "hydrograph"])
+def test_a_file_that_is_not_text_is_named(tmp_path, what):
+    """Bytes that are not UTF-8 were reported as a crash (UnicodeDecodeError, exit 1)."""
+    garbage = bytes(range(128, 256)) * 4
+    if what == "mine":
+        path = tmp_path / "mine.toml"
+        path.write_bytes(garbage)
+        bad = path
+    elif what == "table":
+        (tmp_path / "nodes.csv").write_bytes(garbage)
+        (tmp_path / "roadways.csv").write_text("id,from,to\n")
+        path = write(tmp_path, CSV_MINE)
+        bad = tmp_path / "nodes.csv"
+    else:
+        (tmp_path / "h.csv").write_bytes(garbage)
+        path = write(tmp_path, BASE + '\n[[inrush]]\nnode = "A"\nfile = "h.csv"\n')
+        bad = tmp_path / "h.csv"
+    msg = problems(path)
+    assert f"{bad}: not a text file" in msg and "UTF-8" in msg

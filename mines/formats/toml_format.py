@@ -95,10 +95,13 @@ def _float(v, where: str, key: str, allow_none=False):
         v = v.strip()
         if v == "" and allow_none:
             return None
+    if isinstance(v, bool):   # TOML true/false is not a number (float(True) would be 1)
+        raise MineError(f"{where}: '{key}' must be a number, got {str(v).lower()}")
     try:
         f = float(v)
     except (TypeError, ValueError):
-        raise MineError(f"{where}: '{key}' must be a number, got {v!r}") from None
+        shown = repr(v) if isinstance(v, str) else str(v)   # a TOML date as written, not its repr
+        raise MineError(f"{where}: '{key}' must be a number, got {shown}") from None
     return f
 
 
@@ -158,6 +161,9 @@ def pump_from_dict(d: dict, where: str, line: int | None) -> Pump:
     w = f"{where}: pump {pid!r}"
     if "node" not in d:
         raise MineError(f"{w}: needs 'node' (the suction node)")
+    if "curve" in d and "capacity" in d:
+        raise MineError(f"{w}: has both a 'curve' and a 'capacity'; give one of them (a constant capacity is a "
+                        f"curve of one row)")
     if "curve" in d:
         try:
             curve = np.asarray(d["curve"], dtype=float)
@@ -178,9 +184,12 @@ def pump_from_dict(d: dict, where: str, line: int | None) -> Pump:
 def read_hydrograph_csv(path: Path, where: str) -> Hydrograph:
     """A hydrograph table from CSV: columns time_s, rate_m3s (a header row is allowed)."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as e:
         raise MineError(f"{where}: cannot read hydrograph file {str(path)!r}: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise MineError(f"{path}: not a text file (byte {e.start} is not UTF-8); a hydrograph file is CSV text "
+                        f"with columns time_s, rate_m3s") from None
     rows = []
     for k, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or row[0].strip().startswith("#"):
@@ -198,6 +207,10 @@ def inrush_from_dict(d: dict, base: Path, where: str, line: int | None) -> Inrus
     if "node" not in d:
         raise MineError(f"{where}: an inrush needs 'node'")
     w = f"{where}: inrush at {d['node']!r}"
+    if d.get("file") and any(k in d for k in ("kind", "rate", "ramp_time", "tau", "table")):
+        both = ", ".join(repr(k) for k in ("kind", "rate", "ramp_time", "tau", "table") if k in d)
+        raise MineError(f"{w}: has a hydrograph 'file' and also {both}; the file is the whole hydrograph, so give "
+                        f"either the file or the keys")
     if d.get("file"):
         h = read_hydrograph_csv(base / d["file"], w)
         if d.get("stop_time") is not None:
@@ -209,33 +222,51 @@ def inrush_from_dict(d: dict, base: Path, where: str, line: int | None) -> Inrus
 
 def _read_csv_table(path: Path, required: tuple[str, ...], allowed: set[str]) -> list[tuple[int, dict]]:
     try:
-        f = open(path, newline="")
+        f = open(path, newline="", encoding="utf-8")
     except OSError as e:
         raise MineError(f"{path}: cannot read table: {e.strerror}") from None
-    with f:
-        rd = csv.DictReader(f)
-        if rd.fieldnames is None:
-            raise MineError(f"{path}: empty table; the first row must name the columns ({', '.join(required)})")
-        cols = [c.strip() for c in rd.fieldnames]
-        missing = [c for c in required if c not in cols]
-        if missing:
-            raise MineError(f"{path}:1: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
-        extra = [c for c in cols if c not in allowed]
-        if extra:
-            raise MineError(f"{path}:1: unknown column{'s' if len(extra) > 1 else ''} {', '.join(map(repr, extra))}; "
-                            f"allowed: {', '.join(sorted(allowed))}")
-        rd.fieldnames = cols
-        return [(rd.line_num, {k: (v.strip() if isinstance(v, str) else v) for k, v in row.items()})
-                for row in rd]
+    try:
+        with f:
+            return _csv_rows(f, path, required, allowed)
+    except UnicodeDecodeError as e:
+        raise MineError(f"{path}: not a text file (byte {e.start} is not UTF-8); a table is CSV text whose first "
+                        f"row names the columns ({', '.join(required)})") from None
+
+
+def _csv_rows(f, path: Path, required: tuple[str, ...], allowed: set[str]) -> list[tuple[int, dict]]:
+    """The rows of a CSV table after its header, each with its line number."""
+    rd = csv.DictReader(f)
+    if rd.fieldnames is None:
+        raise MineError(f"{path}: empty table; the first row must name the columns ({', '.join(required)})")
+    cols = [c.strip() for c in rd.fieldnames]
+    missing = [c for c in required if c not in cols]
+    if missing:
+        raise MineError(f"{path}:1: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
+    extra = [c for c in cols if c not in allowed]
+    if extra:
+        raise MineError(f"{path}:1: unknown column{'s' if len(extra) > 1 else ''} {', '.join(map(repr, extra))}; "
+                        f"allowed: {', '.join(sorted(allowed))}")
+    rd.fieldnames = cols
+    rows = []
+    for row in rd:
+        if None in row:   # csv.DictReader keeps cells beyond the header under the key None
+            raise MineError(f"{path}:{rd.line_num}: {len(row[None])} more cell(s) than the {len(cols)} columns "
+                            f"named in the first row ({', '.join(row[None])!s}); remove them or name their "
+                            f"column")
+        rows.append((rd.line_num, {k: (v.strip() if isinstance(v, str) else v) for k, v in row.items()}))
+    return rows
 
 
 def read_mine(path: str | os.PathLike) -> Mine:
     """Read a mine file. Raises MineError naming the file, item and line."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as e:
         raise MineError(f"{path}: cannot read the mine file: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise MineError(f"{path}: not a text file (byte {e.start} is not UTF-8); a mine file is TOML text "
+                        f"(docs/mine-format.md)") from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
