@@ -86,6 +86,11 @@ class Layout:
         return geo.Union(*self.shapes) if len(self.shapes) > 1 else self.shapes[0]
 
 
+# the largest particle lattice a detail run builds: about 2 GB of particle arrays, and a
+# run of it would take days on a few cores (docs/benchmarks.md: ~1e6 particle-steps/s)
+MAX_LATTICE_POINTS = 20_000_000
+
+
 def _check_resolution(piece: Piece, dx: float) -> None:
     if not (isinstance(dx, (int, float)) and math.isfinite(dx) and dx > 0):
         raise MineError(f"--dx {dx!r}: the particle spacing must be a positive number of metres (e.g. --dx 0.1)")
@@ -94,6 +99,16 @@ def _check_resolution(piece: Piece, dx: float) -> None:
         if dx > size / CELLS_ACROSS:
             raise MineError(f"--dx {dx:g}: too coarse for roadway {s.roadway} ({s.section}); a roadway needs "
                             f"{CELLS_ACROSS} particles across: use --dx {_round_down(size / CELLS_ACROSS)} or less")
+    # the lattice the walls and water are sampled from, stub by stub with its wall layers:
+    # refuse a spacing that would not fit in memory before allocating it
+    pad = 8 * dx
+    box = sum((s.length + pad) * (s.width + pad) * (s.clear_height + pad) for s in piece.stubs)
+    lattice = box / dx ** 3
+    if lattice > MAX_LATTICE_POINTS:
+        fine = (box / MAX_LATTICE_POINTS) ** (1.0 / 3.0)
+        raise MineError(f"--dx {dx:g}: too fine for this piece: its roadways would be sampled on about "
+                        f"{lattice:,.0f} lattice points, more than the {MAX_LATTICE_POINTS:,} a run takes "
+                        f"(memory, and days of stepping); use --dx {_round_up(fine)} or more")
 
 
 def inflow_face_width(piece: Piece, dx: float) -> float:
@@ -118,6 +133,11 @@ def smallest_inflow(piece: Piece, dx: float) -> float:
 def _round_down(x: float) -> str:
     e = 10 ** math.floor(math.log10(x) - 1)
     return f"{math.floor(x / e + 1e-9) * e:.3g}"
+
+
+def _round_up(x: float) -> str:
+    e = 10 ** math.floor(math.log10(x) - 1)
+    return f"{math.ceil(x / e - 1e-9) * e:.3g}"
 
 
 def _stub_shape(stub: Stub, back: float, beyond: float = 0.0):

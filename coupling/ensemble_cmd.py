@@ -356,7 +356,7 @@ def ensemble(mine, samples, seed, scheduler, workers, connect_timeout, duration,
         from .forecast_cmd import check_output
         if Path(output).suffix.lower() != ".nc":
             raise BadInput(f"-o {output}: an ensemble is written as one NetCDF file; give a name ending in .nc")
-        out_path = check_output(output, "netcdf")
+        out_path = check_output(output, "netcdf", inputs=(mine,))
     plot_path = check_plot_path(plot) if plot is not None else None
 
     # 2. the mine and what is uncertain

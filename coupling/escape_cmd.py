@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 import click
 
@@ -12,9 +13,14 @@ def parse_time(text: str) -> float:
     """Seconds from "5400", "90min", "1.5h", "1h30m", "2h 15m 10s" (ValueError otherwise)."""
     s = text.strip().lower().replace(" ", "")
     try:
-        return float(s)
+        v = float(s)
     except ValueError:
         pass
+    else:
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f"{text!r} is not a time after the inrush start (a finite number of seconds >= 0, "
+                             f"or such as 90min, 1.5h or 1h30m)")
+        return v
     parts = re.findall(r"(\d+(?:\.\d*)?|\.\d+)([a-z]+)", s)
     if not parts or "".join(a + b for a, b in parts) != s or any(u not in _UNITS for _, u in parts):
         raise ValueError(f"{text!r} is not a time such as 5400, 90min, 1.5h or 1h30m")

@@ -97,14 +97,15 @@ def output_format(path: str, fmt: str | None) -> str:
     return fmt
 
 
-def check_output(path: str, fmt: str) -> Path:
-    """Fail early (exit 2) when the output cannot be written, before the mine is even loaded."""
+def check_output(path: str, fmt: str, inputs=()) -> Path:
+    """Fail early (exit 2) when the output cannot be written, before the mine is even loaded;
+    ``inputs`` are the files the run reads, which the output may not replace."""
     from .writers import OutputPathError
     from .writers._common import check_output_path
 
     zipped = fmt == "csv" and path.lower().endswith(".zip")
     try:
-        p = check_output_path(path, kind="dir" if fmt == "csv" and not zipped else "file")
+        p = check_output_path(path, kind="dir" if fmt == "csv" and not zipped else "file", inputs=inputs)
     except OutputPathError as e:
         raise BadInput(str(e)) from None
     if fmt == "csv" and not zipped:
@@ -721,7 +722,7 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
     out_path = None
     if output is not None:
         fmt = output_format(output, fmt)
-        out_path = check_output(output, fmt)
+        out_path = check_output(output, fmt, inputs=(mine_spec, hydrograph_csv))
 
     # 2. the mine
     mine, warns = _load_mine(mine_spec)

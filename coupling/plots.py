@@ -15,6 +15,7 @@ and returns the path; :func:`plot_all` makes them all from a file name.
 """
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -415,6 +416,10 @@ def plot_all(nc_path, out_dir=None, *, nodes=None, path=None, times_h=None, dpi=
     with ForecastFile(nc_path) as ff:
         for n in list(nodes or []) + list(path or []):
             ff.node_index(n)      # fail on a bad node before drawing anything
+        for h in times_h or []:   # ... and on a profile time the forecast does not hold
+            if not (math.isfinite(h) and ff.times[0] <= h * HOUR <= ff.times[-1]):
+                raise ForecastFileError(f"{nc_path}: --times {h:g} h is outside the forecast, which covers "
+                                        f"{ff.times[0] / HOUR:g} to {ff.times[-1] / HOUR:g} h; give times within it")
         made = [plan_view(ff, out / f"{stem}_plan.png", label_nodes=nodes or (), dpi=dpi),
                 hydrographs(ff, out / f"{stem}_hydrographs.png", nodes, dpi=dpi),
                 volumes(ff, out / f"{stem}_volumes.png", dpi=dpi)]

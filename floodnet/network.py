@@ -38,7 +38,7 @@ import numpy as np
 
 from mines import Mine, sections
 from mines.errors import MineError
-from mines.measures import node_crowns
+from mines.measures import node_crowns, roadway_lengths
 
 CELL, SHAFT, BOX, STORAGE, FIXED, FREE = 0, 1, 2, 3, 4, 5
 FACE_NORMAL, FACE_SHAFT = 0, 1
@@ -139,6 +139,21 @@ class Network:
                 self.vtab0, self.vtab1, self.tab_d, self.tab_a, self.vslot, self.vfloor)
 
 
+# more cells than this is a cell length far too small for the mine (100,000 roadways at the
+# default 12 m make about 2 million): refuse before allocating them, with the fix
+MAX_CELLS = 50_000_000
+
+
+def _check_cell_count(mine: Mine, idx: dict[str, int], dx_target: float) -> None:
+    lengths = roadway_lengths(mine, idx)
+    n = float(np.sum(np.maximum(np.round(lengths / dx_target), 1.0)))
+    if n > MAX_CELLS:
+        total = float(np.sum(lengths))
+        raise MineError(f"{mine.source}: cells of {dx_target:g} m along {total:,.0f} m of roadway make {n:,.0f} "
+                        f"cells, more than the {MAX_CELLS:,} the network model takes; give a cell length of at "
+                        f"least {total / MAX_CELLS:.3g} m (--dx; the default is 12 m)")
+
+
 def build_network(mine: Mine, dx_target: float = 20.0, celerity: float = 1000.0) -> Network:
     """Cut every roadway into segments of about ``dx_target`` metres (shafts: of height).
 
@@ -157,6 +172,7 @@ def build_network(mine: Mine, dx_target: float = 20.0, celerity: float = 1000.0)
     nn = len(mine.nodes)
     a2 = celerity ** 2
     crown = node_crowns(mine, idx)
+    _check_cell_count(mine, idx, dx_target)
 
     # parts of each node, collected first; cells follow the nodes
     node_parts: list[list[tuple]] = [[] for _ in range(nn)]

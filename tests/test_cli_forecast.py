@@ -284,6 +284,10 @@ BAD_CASES = {
     "output in a missing directory": (["-o", "{out}/missing/out.nc"], ["missing", "does not exist", "mkdir -p"]),
     "output over a folder that is not a forecast": (["-o", "{tmp}", "--format", "csv"],
                                                     ["not an earlier mineflood CSV forecast"]),
+    # /proc takes no new file even for root, whom the permission bits let through: the
+    # check creates one, before the mine is read (it was exit 1 when the writer opened)
+    "output where no file can be created": (["-o", "/proc/out.nc"], ["/proc", "cannot create a file"]),
+    "cell length too small for the mine": (["--dx", "1e-6"], ["--dx", "cells", "give a cell length of at least"]),
 }
 
 
@@ -300,6 +304,15 @@ def test_bad_input_exits_2_naming_the_item_and_writes_nothing(case, line_mine, o
     assert r.stdout == ""
     assert os.listdir(out_dir) == []                        # no output, no temporary
     assert sorted(os.listdir(tmp_path)) == ["mines", "out"]
+
+
+def test_the_output_may_not_replace_the_mine_file(line_mine):
+    """-o naming the input file with --format netcdf wrote the forecast over the mine."""
+    before = line_mine.read_text()
+    r = run_cli(line_mine, "--duration", "2min", "-o", line_mine, "--format", "netcdf")
+    assert r.exit_code == 2, r.output
+    assert "is the input file" in r.stderr and "would destroy it" in r.stderr
+    assert line_mine.read_text() == before
 
 
 def test_mine_with_a_validation_error_exits_2_naming_file_item_and_fix(line_mine, out_dir):

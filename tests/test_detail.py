@@ -65,6 +65,13 @@ def test_too_coarse_a_resolution_is_exit_2(tmp_path):
     assert "too coarse for roadway DV1300_3 (arch 4 x 3.4 m)" in r.output and "use --dx 0.34 or less" in r.output
 
 
+def test_too_fine_a_resolution_is_exit_2_before_allocating(tmp_path):
+    """--dx 0.0001 m asked for 1.4 PiB and ended in a MemoryError (exit 1)."""
+    r = _detail(["demo", "--at", "DV1300_3", "--dx", "0.0001", "-o", str(tmp_path / "o")], tmp_path)
+    assert r.exit_code == 2
+    assert "--dx 0.0001: too fine" in r.output and "lattice points" in r.output and "or more" in r.output
+
+
 def test_too_thin_an_inflow_is_exit_2(tmp_path):
     r = _detail(["scene_fork", "--at", "FORK", "--rate", "0.01", "-o", str(tmp_path / "o")], tmp_path)
     assert r.exit_code == 2 and "--dx" in r.output and "particles" in r.output

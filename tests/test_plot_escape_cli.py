@@ -87,6 +87,22 @@ def test_escape_now_after_the_deadline_reports_no_route(line_nc):
     assert json.loads(r.output)["feasible"] is False
 
 
+@pytest.mark.parametrize("now, fragment", [("-5", "after the inrush start"), ("nan", "after the inrush start"),
+                                           ("99h", "outside the forecast")])
+def test_escape_now_outside_the_forecast_exits_2(line_nc, now, fragment):
+    """A negative, NaN or past-the-end --now was answered (NaN as now_s: null)."""
+    r = CliRunner().invoke(escape, [str(line_nc), "--from", "O", "--now", now])
+    assert r.exit_code == 2 and fragment in r.output, r.output
+
+
+@pytest.mark.parametrize("times", ["-1", "99", "nan"])
+def test_plot_times_outside_the_forecast_exit_2_drawing_nothing(line_nc, tmp_path, times):
+    """They were snapped to the nearest report time without a word (NaN to t = 0)."""
+    r = CliRunner().invoke(plot, [str(line_nc), "-o", str(tmp_path), "--times", times])
+    assert r.exit_code == 2 and "outside the forecast" in r.output, r.output
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_escape_bad_node_exits_2(line_nc):
     r = CliRunner().invoke(escape, [str(line_nc), "--from", "Q"])
     assert r.exit_code == 2 and "no node 'Q'" in r.output

@@ -21,12 +21,14 @@ class OutputPathError(OSError, ValueError):
     """
 
 
-def check_output_path(path: str | os.PathLike, *, kind: str = "file") -> Path:
+def check_output_path(path: str | os.PathLike, *, kind: str = "file", inputs=()) -> Path:
     """Check early that ``path`` can be created atomically; return it as an absolute Path.
 
     The temporary is written next to the target (same directory, hence same file system,
-    so that :func:`os.replace` is atomic), so the directory must exist and be writable.
-    ``kind`` is ``"file"`` or ``"dir"`` (what the target will be).
+    so that :func:`os.replace` is atomic), so the directory must exist and take a new
+    file: one is created there and removed (permission bits alone say nothing for root,
+    nor for /proc). ``kind`` is ``"file"`` or ``"dir"`` (what the target will be).
+    ``inputs``: files the run reads; the output may not be one of them.
     """
     p = Path(os.fspath(path)).expanduser()
     if str(p) == "" or p.name in ("", ".", ".."):
@@ -40,6 +42,23 @@ def check_output_path(path: str | os.PathLike, *, kind: str = "file") -> Path:
         raise OutputPathError(f"{p}: {parent} is not a directory")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise OutputPathError(f"{p}: the directory {parent} is not writable; choose another output path")
+    probe = temp_sibling(p, ".probe")
+    try:
+        os.close(os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+        os.unlink(probe)
+    except OSError as e:
+        raise OutputPathError(f"{p}: cannot create a file in {parent} ({e.strerror}); choose another output "
+                              f"path") from None
+    for src in inputs:
+        if src is None:
+            continue
+        try:
+            same = p.exists() and Path(src).is_file() and os.path.samefile(p, src)
+        except OSError:
+            same = False
+        if same:
+            raise OutputPathError(f"{p}: is the input file {src}; writing there would destroy it. Give another "
+                                  f"output name")
     if kind == "file" and p.is_dir():
         raise OutputPathError(f"{p}: is a directory; give a file name such as {p / 'forecast.nc'}")
     if kind == "dir" and p.exists() and not p.is_dir():
