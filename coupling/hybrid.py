@@ -636,8 +636,10 @@ class HybridModel:
         if p.budget_s is not None:
             # a measurement takes two windows at least: not started unless the budget left
             # pays for them at the cost per simulated second of the patch's last one
-            # (started anyway, the demo's auto run spent 410 s of a 400 s budget)
-            last = next((e for e in reversed(p.measurements) if not e.cached and e.sim_time_s > 0), None)
+            # (started anyway, the demo's auto run spent 410 s of a 400 s budget); with no
+            # measurement run here yet, at the cost a cached entry took when it was made
+            done = [e for e in reversed(p.measurements) if e.sim_time_s > 0]
+            last = next((e for e in done if not e.cached), done[0] if done else None)
             need = 0.0 if last is None else last.wall_s / last.sim_time_s * MIN_RUN_S
             if p.wall_s + need >= p.budget_s:
                 return False

@@ -340,6 +340,30 @@ def test_a_measurement_the_budget_left_cannot_pay_for_is_not_started(monkeypatch
     assert calls == [80.0]
 
 
+def test_a_cached_entry_gives_the_budget_check_its_cost(monkeypatch):
+    # With every earlier entry from the cache (no wall time spent here), the check had no
+    # cost to go by and started any measurement: 20 s of budget cannot pay for two windows
+    # at the 50 s per 10 s the cached entry took when it was measured.
+    import coupling.closure as closure
+    from coupling.hybrid import HybridModel
+
+    calls = []
+
+    def measured(piece, q, downstream, **kw):
+        calls.append(q)
+        e = entry(q, {"H": 1.0}, 2.0)
+        e.wall_s, e.sim_time_s, e.cached = 50.0, 10.0, True
+        return e
+
+    monkeypatch.setattr(closure, "measure", measured)
+    h = HybridModel(heading(), Scenario(duration=60.0), Settings(), ["IN"], dx=DX, modes={"IN": "closure"},
+                    budget_s=20.0)
+    p = h.patches[0]
+    assert h._measure(p, 1.0, 0.0) and p.wall_s == 0.0     # from the cache: free
+    assert not h._measure(p, 0.5, 10.0)
+    assert calls == [1.0]
+
+
 @pytest.fixture(scope="module")
 def closure_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("closure")
