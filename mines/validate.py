@@ -191,14 +191,11 @@ def validate(mine: Mine) -> ValidationReport:
                 for c in comps)
             warn(f"{mine.source}: the network is not connected; it has {len(comps)} components: {desc}. "
                  f"Water cannot pass between them; join them with a roadway if they are connected underground")
-        inrush_at = {i.node for i in mine.inrushes}
-        for comp in comps:
-            # of a mine in parts (said above), only a part the file's inrushes reach; a lone
-            # node without roadways holds nothing
-            reached = len(comps) == 1 or bool(inrush_at & set(comp))
-            holds = water_capacity(mine, comp) if reached and not _has_exit(mine, comp) else 0.0
-            if holds > 0.0:
-                part = ("the mine" if len(comps) == 1 else
+        parts = _closed_parts(mine)
+        for comp in parts:
+            holds = water_capacity(mine, comp)
+            if holds > 0.0:   # a lone node without roadways holds nothing
+                part = ("the mine" if len(comp) == len(mine.nodes) else
                         f"the part of {len(comp)} node{'s' if len(comp) > 1 else ''} "
                         f"({', '.join(comp[:4])}{', ...' if len(comp) > 4 else ''})")
                 warn(f"{mine.source}: water that enters {part} cannot leave it: it has no outlet or shaft_top "
@@ -208,12 +205,46 @@ def validate(mine: Mine) -> ValidationReport:
     return rep
 
 
-def _has_exit(mine: Mine, nodes) -> bool:
-    """Whether water can leave the mine from these nodes: an outlet or shaft top among
-    them, or a pump that lifts out of the mine from one of them."""
-    ids = set(nodes)
-    return (any(n.kind in ("outlet", "shaft_top") for n in mine.nodes if n.id in ids)
-            or any(p.to_node is None and p.node in ids for p in mine.pumps))
+def _closed_parts(mine: Mine) -> list[list[str]]:
+    """The parts of the mine that water reaches and cannot leave, sorted node ids each.
+
+    A part is what roadways join. Water leaves a part by an outlet or shaft top in it, by
+    a pump out of the mine, or by a pump into a part it can leave; it reaches a part with
+    an inrush of the file, or by a pump from a part it reaches (a mine in one part is
+    reached whatever its file says: the command line can name the inrush). Pumps run one
+    way, so a part fed only by a pump from a drained part is closed although a graph
+    joined through the pump would join them."""
+    import networkx as nx
+
+    g = nx.MultiGraph()
+    g.add_nodes_from(n.id for n in mine.nodes)
+    for r in mine.roadways:
+        g.add_edge(r.from_node, r.to_node)
+    parts = [sorted(c) for c in nx.connected_components(g)]
+    of = {nid: k for k, c in enumerate(parts) for nid in c}
+    kinds = {n.id: n.kind for n in mine.nodes}
+    leaves = [any(kinds[nid] in ("outlet", "shaft_top") for nid in c) for c in parts]
+    reached = [len(parts) == 1] * len(parts)
+    for i in mine.inrushes:
+        if i.node in of:
+            reached[of[i.node]] = True
+    pumps = [(of[p.node], None if p.to_node is None else of.get(p.to_node)) for p in mine.pumps if p.node in of]
+    for a, b in pumps:
+        if b is None:
+            leaves[a] = True
+    changed = True
+    while changed:   # to a fixed point: each pass adds at least one part or stops
+        changed = False
+        for a, b in pumps:
+            if b is None:
+                continue
+            if leaves[b] and not leaves[a]:
+                leaves[a] = changed = True
+            if reached[a] and not reached[b]:
+                reached[b] = changed = True
+    closed = [c for c, r, lv in zip(parts, reached, leaves) if r and not lv]
+    closed.sort(key=len, reverse=True)
+    return closed
 
 
 def check(mine: Mine) -> list[str]:

@@ -401,3 +401,41 @@ def test_a_file_that_is_not_text_is_named(tmp_path, what):
         bad = tmp_path / "h.csv"
     msg = problems(path)
     assert f"{bad}: not a text file" in msg and "UTF-8" in msg
+
+
+def test_a_part_fed_only_by_a_pump_from_a_drained_part_is_named_as_closed(tmp_path):
+    """A pump runs one way: water pumped from A (which drains by its outlet B) into the
+    closed heading C-D cannot come back. Joined through the pump into one part, the mine
+    looked as if C-D could drain by B; C-D is named with what it holds (4 x 3.5 m arch
+    over 30 m); a second pump, from C-D back to A, gives it its way out."""
+    closed = BASE + textwrap.dedent('''
+        [[node]]
+        id = "C"
+        x = 0.0
+        y = 40.0
+        z = 5.0
+
+        [[node]]
+        id = "D"
+        x = 30.0
+        y = 40.0
+        z = 5.0
+
+        [[roadway]]
+        id = "R2"
+        from = "C"
+        to = "D"
+        shape = "rectangle"
+        width = 4.0
+        height = 3.0
+
+        [[inrush]]
+        node = "A"
+        rate = 1.0
+        ''')
+    into = closed + '\n[[pump]]\nid = "P"\nnode = "A"\nto = "C"\ncapacity = 0.5\n'
+    warns = [w for w in mines.validate(mines.load(write(tmp_path, into))).warnings if "cannot leave" in w]
+    assert len(warns) == 1 and "the part of 2 nodes (C, D)" in warns[0] and "360 m3" in warns[0]
+    out = into + '\n[[pump]]\nid = "P2"\nnode = "C"\nto = "A"\ncapacity = 0.5\n'
+    path = write(tmp_path, out, "out.toml")
+    assert not [w for w in mines.validate(mines.load(path)).warnings if "cannot leave" in w]
