@@ -126,6 +126,7 @@ class ClosureCache:
 
     def __init__(self, folder: Path | None):
         self.folder = Path(folder) if folder is not None else None
+        self.error: str | None = None   # why an entry could not be written (then none are)
 
     def get(self, key: str) -> ClosureEntry | None:
         if self.folder is None:
@@ -140,12 +141,35 @@ class ClosureCache:
             return None          # a damaged or foreign file: measure again
 
     def put(self, e: ClosureEntry) -> None:
-        if self.folder is None:
+        """Keep ``e``. A folder that takes no file (full, read-only) must not cost the run
+        the measurement it has just paid for: the entry is still used, ``error`` says why
+        it was not kept, and no more writes are tried."""
+        if self.folder is None or self.error is not None:
             return
-        self.folder.mkdir(parents=True, exist_ok=True)
         tmp = self.folder / f".{e.key}.{os.getpid()}.tmp"
-        tmp.write_text(json.dumps({k: v for k, v in asdict(e).items() if k != "cached"}, indent=1))
-        os.replace(tmp, self.folder / f"{e.key}.json")
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            tmp.write_text(json.dumps({k: v for k, v in asdict(e).items() if k != "cached"}, indent=1))
+            os.replace(tmp, self.folder / f"{e.key}.json")
+        except OSError as err:
+            self.error = f"{self.folder}: {err.strerror or err}"
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+
+
+def check_cache_dir(folder: Path) -> str | None:
+    """Why closure entries could not be kept in ``folder`` (None: they can): it is made
+    if missing and a file is created in it and removed."""
+    probe = Path(folder) / f".probe.{os.getpid()}"
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        probe.write_text("")
+        probe.unlink()
+    except OSError as err:
+        return f"{folder}: {err.strerror or err}"
+    return None
 
 
 def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stable", backend: str = "cpu",

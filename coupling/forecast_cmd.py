@@ -568,10 +568,18 @@ def _build_model(mine, scenario, settings, patches: str, backend: str, detail: d
                     for n, md in nodes]
     if not nodes:
         return FloodModel(mine, scenario, settings), {"chosen": [], "notes": notes}
+    from .closure import check_cache_dir, default_cache_dir
     cache = detail.get("cache")
+    cache_note = None
     if cache is None:
-        from .closure import default_cache_dir
         cache = default_cache_dir()
+        why = check_cache_dir(cache)
+        if why is not None:
+            # the default may be unusable (a read-only home): the run goes on without it;
+            # an explicit --closure-cache was checked with the options
+            cache_note = (f"closure measurements are not kept for later runs: the default cache cannot be "
+                          f"written ({why}); give --closure-cache DIR")
+            cache = None
     elif str(cache).lower() == "none":
         cache = None
     kw = {"interval": float(detail["interval"])} if detail.get("interval") is not None else {}
@@ -585,6 +593,8 @@ def _build_model(mine, scenario, settings, patches: str, backend: str, detail: d
                         budget_s=shares, on_failure=detail.get("on_failure", "stop"),
                         modes=dict(nodes), closure_cache=cache, record_frames=detail.get("render") is not None,
                         **kw)
+    if cache_note is not None:
+        model.warnings.append(cache_note)
     return model, {"chosen": chosen_d, "notes": notes}
 
 
@@ -695,6 +705,13 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
         _positive(detail["dx"], "--detail-dx", "metres", "0.25")
     if detail.get("interval") is not None:
         _positive(detail["interval"], "--coupling-interval", "seconds", "0.5")
+    cache_dir = detail.get("cache")
+    if cache_dir is not None and str(cache_dir).lower() != "none" and patches.strip().lower() != "none":
+        from .closure import check_cache_dir
+        why = check_cache_dir(Path(cache_dir))
+        if why is not None:
+            raise BadInput(f"--closure-cache {cache_dir}: closure measurements cannot be kept there ({why}); give "
+                           f"a folder that can be written, or --closure-cache none")
     render_dir = None
     if detail.get("render") is not None:
         if patches.strip().lower() == "none":

@@ -216,6 +216,7 @@ class HybridModel:
         self._scheme_name, self._backend, self.dx = scheme, backend, float(dx)
         from .closure import ClosureCache
         self._cache = ClosureCache(closure_cache)
+        self._cache_error_said = False
         nodes = list(dict.fromkeys(patch_nodes))
         modes = dict(modes or {})
         for nid, md in modes.items():
@@ -540,6 +541,7 @@ class HybridModel:
                          key=entry_key(p.piece, self.dx, self._scheme_name, q_in, down),
                          outflow_fraction=float(tot / q_in) if q_in > 0 else 1.0)
         self._cache.put(e)
+        self._note_cache_error()
         p.measurements.append(e)
         p.table = JunctionTable()
         p.table.add(e)
@@ -626,6 +628,14 @@ class HybridModel:
         return outflow_openings(junction, {i.roadway: (float(depth[i.net_index]), float(level[i.net_index]))
                                            for i in outs})
 
+    def _note_cache_error(self) -> None:
+        """Say once that the closure cache could not keep an entry (the run uses it anyway)."""
+        err = self._cache.error
+        if err is not None and not self._cache_error_said:
+            self._cache_error_said = True
+            self.warnings.append(f"closure measurements are not kept for later runs: writing the cache failed "
+                                 f"({err}); this run uses them all the same")
+
     def _measure(self, p: Patch, q: float, t: float, design: bool = False) -> bool:
         """A closure measurement at inflow q, within the budget; False when out of it.
         ``design``: with the water beyond the stubs as expected at that inflow
@@ -651,6 +661,7 @@ class HybridModel:
                         wall_limit_s=None if p.budget_s is None else max(p.budget_s - p.wall_s, 0.0))
         except (SimulationUnstable, FloatingPointError, ValueError) as err:
             raise _PatchFailed(err, {}) from err
+        self._note_cache_error()
         if not e.cached:
             p.wall_s += e.wall_s
         p.measurements.append(e)

@@ -288,6 +288,9 @@ BAD_CASES = {
     # check creates one, before the mine is read (it was exit 1 when the writer opened)
     "output where no file can be created": (["-o", "/proc/out.nc"], ["/proc", "cannot create a file"]),
     "cell length too small for the mine": (["--dx", "1e-6"], ["--dx", "cells", "give a cell length of at least"]),
+    # the cache was only found unwritable after a measurement had been paid for (OSError)
+    "closure cache that cannot be written": (["--patches", "DIP:closure", "--closure-cache", "/proc/nope"],
+                                             ["--closure-cache /proc/nope", "cannot be kept", "--closure-cache none"]),
 }
 
 

@@ -364,6 +364,21 @@ def test_a_cached_entry_gives_the_budget_check_its_cost(monkeypatch):
     assert calls == [1.0]
 
 
+def test_a_cache_that_cannot_be_written_costs_no_measurement(tmp_path):
+    """A full or read-only cache folder raised OSError after the measurement it was to
+    keep had been paid for; now the entry is kept in memory, the cache says why, and no
+    further write is tried."""
+    from coupling.closure import ClosureCache, check_cache_dir
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    cache = ClosureCache(blocker / "closure")          # a folder under a file: never creatable
+    cache.put(entry(1.0, {"H": 1.0}, 2.0))
+    assert cache.error is not None and str(blocker) in cache.error
+    assert check_cache_dir(blocker / "closure") is not None
+    assert check_cache_dir(tmp_path / "fine") is None and (tmp_path / "fine").is_dir()
+    assert list((tmp_path / "fine").iterdir()) == []     # the probe is gone
+
+
 @pytest.fixture(scope="module")
 def closure_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("closure")
