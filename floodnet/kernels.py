@@ -35,6 +35,8 @@ from .network import BOX, CELL, FACE_SHAFT, FIXED, FREE, SHAFT, STORAGE
 
 G = 9.81
 H_EPS = 1.0e-5          # m, depth below which a face carries no flow (a dry floor)
+OPEN_DEPTH = 0.01       # m, the least a dry inrush node fills over its lowest roadway end before its roadways open
+FIRST_FILL = 0.8        # ... and the most, as a fraction of that roadway's height
 WEIR_C = 0.5443         # (2/3)^(3/2): critical flow over a broad crest, Q = C B sqrt(g) H^1.5
 
 #: a drop runs implicit once the water reaching it stands this fraction of the roadway's
@@ -610,6 +612,37 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             if courant * vfull[v] / rate < dt_v:
                 dt_v = courant * vfull[v] / rate
                 lim = v
+        # ... and while every roadway of the node is still shut, no further than the depth
+        # over the lowest roadway end at which that roadway passes the inflow as critical
+        # flow (at most FIRST_FILL of its height): roadways open at the start of a step, so
+        # what a longer step stores in the node is let go at once, a dam break. The demo's
+        # first step stored 21 m^3 in 25 s and its face roadway then ran 13.6 m^3/s for a
+        # 2 m^3/s inrush (tests/test_floodnet_hard_cases.py). Opening the roadway at the
+        # first centimetre instead starts its flow from rest with no head: 20 m^3/s into a
+        # 4 x 1 m heading then filled the node to its roof and spiked 2 m over the steady head
+        if node_src[v] > 0.0 and is_unknown[v]:
+            shut = True
+            lowest = math.inf
+            fl = -1
+            for a in range(node_ptr[v], node_ptr[v + 1]):
+                f = node_adj[a]
+                rd = froad[f]
+                if r_closed[rd]:
+                    continue
+                if r_active[rd]:
+                    shut = False
+                    break
+                if fz[f] < lowest:
+                    lowest = fz[f]
+                    fl = f
+            if shut and fl >= 0:
+                rate = node_src[v] / dt
+                yc = critical_depth(fshape[fl], fw[fl], fh[fl], ftop[fl], rate)
+                fill = min(max(yc, OPEN_DEPTH), FIRST_FILL * fh[fl])
+                room = _vol(v, lowest + H_EPS + fill, net)[0] - V[v]
+                if room > 0.0 and max(room / rate, 2.0 * prm[5]) < dt_v:
+                    dt_v = max(room / rate, 2.0 * prm[5])
+                    lim = v
     if dt_v < dt:
         # shrink the step and redo the sources for it
         scale = dt_v / dt

@@ -81,6 +81,22 @@ def test_water_rising_up_a_shaft_into_the_dry_junction_of_the_level_above():
     assert fm.outflow_volume > 0.0
 
 
+@pytest.mark.parametrize("report_s", [2.0, 600.0])
+def test_a_dry_inrush_node_does_not_store_water_behind_its_shut_roadways(report_s):
+    """The demo's 2 m^3/s inrush into its dry heading face. A roadway opens at the start of
+    a step once the water at its end stands over its invert, so a first step of 25 s (the
+    10-minute reports allow it) stored 21 m^3 in the face node and let it go as a dam
+    break: 13.6 m^3/s in the face roadway. The first steps now fill the node only to just
+    over its lowest roadway end. No roadway carries more than the inflow over the first
+    10 minutes, whatever the reporting (5 %: the front's own steepening)."""
+    import mines
+    m = mines.load("demo")
+    q_in = m.inrushes[0].hydrograph.rate
+    fm = FloodModel(m, Scenario(duration=600.0, report_interval=report_s), Settings())
+    fm.run()
+    assert float(np.max(fm.summary().max_discharge)) <= 1.05 * q_in
+
+
 def test_a_level_floor_spreads_the_first_water_over_its_whole_plan_area():
     """dV/deta at the floor of a vertical shaft piece, a chamber and a level rectangular
     cell is the plan area just above it (the right-hand derivative), and V is 0 there:
