@@ -86,8 +86,9 @@ class Layout:
         return geo.Union(*self.shapes) if len(self.shapes) > 1 else self.shapes[0]
 
 
-# the largest particle lattice a detail run builds: about 2 GB of particle arrays, and a
-# run of it would take days on a few cores (docs/benchmarks.md: ~1e6 particle-steps/s)
+# the largest wall lattice a detail run builds: its sampling peaked at 3.7 GB for 17 million
+# points, and a run of that many particles would take days on a few cores
+# (docs/benchmarks.md: ~1e6 particle-steps/s)
 MAX_LATTICE_POINTS = 20_000_000
 
 
@@ -99,16 +100,6 @@ def _check_resolution(piece: Piece, dx: float) -> None:
         if dx > size / CELLS_ACROSS:
             raise MineError(f"--dx {dx:g}: too coarse for roadway {s.roadway} ({s.section}); a roadway needs "
                             f"{CELLS_ACROSS} particles across: use --dx {_round_down(size / CELLS_ACROSS)} or less")
-    # the lattice the walls and water are sampled from, stub by stub with its wall layers:
-    # refuse a spacing that would not fit in memory before allocating it
-    pad = 8 * dx
-    box = sum((s.length + pad) * (s.width + pad) * (s.clear_height + pad) for s in piece.stubs)
-    lattice = box / dx ** 3
-    if lattice > MAX_LATTICE_POINTS:
-        fine = (box / MAX_LATTICE_POINTS) ** (1.0 / 3.0)
-        raise MineError(f"--dx {dx:g}: too fine for this piece: its roadways would be sampled on about "
-                        f"{lattice:,.0f} lattice points, more than the {MAX_LATTICE_POINTS:,} a run takes "
-                        f"(memory, and days of stepping); use --dx {_round_up(fine)} or more")
 
 
 def inflow_face_width(piece: Piece, dx: float) -> float:
@@ -151,6 +142,55 @@ def _stub_shape(stub: Stub, back: float, beyond: float = 0.0):
     return geo.Roadway(start, end, stub.width, stub.wall_height, arched=stub.arched)
 
 
+def _stub_shapes_and_box(piece: Piece, dx: float, nl: int):
+    """The stubs' shapes, how far each starts behind the node and runs past its end, and
+    the box (lo, hi) the walls are sampled in at spacing ``dx`` with ``nl`` wall layers."""
+    several = len(piece.stubs) > 1
+    backs = [0.5 * s.width if several else 0.0 for s in piece.stubs]
+    # every stub runs on past its end: the inflow stub under and around the emitter's
+    # buffer particles (closed there), an outflow stub's floor and walls past its
+    # absorber (open there): water leaves at the stub end with a floor still under it.
+    # Without that lip, water at the very end crept down the floor's end face and
+    # under the floor (measured: a demo junction lost particles below it after 8 s).
+    beyond = [(nl + 2) * dx] * len(piece.stubs)
+    shapes = [_stub_shape(s, b, e) for s, b, e in zip(piece.stubs, backs, beyond)]
+    corners = []
+    for sh, s in zip(shapes, piece.stubs):
+        for p in (sh.start, sh.end):
+            for a in (-0.5 * s.width, 0.5 * s.width):
+                corners.append(p + a * sh.u)
+                corners.append(p + a * sh.u + sh.top * sh.n)
+    corners = np.array(corners)
+    room = _box_room(nl, dx)
+    return shapes, backs, beyond, corners.min(axis=0) - room, corners.max(axis=0) + room
+
+
+def _box_room(nl: int, dx: float) -> float:
+    """How far (m) the sampling box reaches past the stubs: the wall layers and 3 more."""
+    return (nl + 3) * dx
+
+
+def _check_lattice(piece: Piece, dx: float, scheme, lo, hi) -> None:
+    """Refuse a spacing whose wall lattice (the whole box, ``sph.geometry.sample_walls``)
+    would pass MAX_LATTICE_POINTS, before it is allocated, naming the finest that fits."""
+    from sph import geometry as geo
+
+    def points(d, box):
+        return float(np.prod(np.maximum(np.asarray(box[1]) - np.asarray(box[0]), d) / d))
+
+    n = points(dx, (lo, hi))
+    if n <= MAX_LATTICE_POINTS:
+        return
+    fine = dx * (n / MAX_LATTICE_POINTS) ** (1.0 / 3.0)
+    for _ in range(200):   # the box grows with the spacing (its wall layers): step up until it fits
+        if points(fine, _stub_shapes_and_box(piece, fine, geo.n_layers(scheme, fine))[3:]) <= MAX_LATTICE_POINTS:
+            break
+        fine *= 1.02
+    raise MineError(f"--dx {dx:g}: too fine for this piece: its walls would be sampled on a lattice of about "
+                    f"{n:,.0f} points, more than the {MAX_LATTICE_POINTS:,} a run takes (memory, and days of "
+                    f"stepping); use --dx {_round_up(fine)} or more")
+
+
 def layout(piece: Piece, dx: float, scheme, outlets: str = "free") -> Layout:
     """Shapes, walls, emitter and absorbers of ``piece`` at spacing ``dx`` (raises
     MineError when ``dx`` is too coarse for a roadway or for the inflow).  ``outlets``:
@@ -161,26 +201,9 @@ def layout(piece: Piece, dx: float, scheme, outlets: str = "free") -> Layout:
 
     _check_resolution(piece, dx)
     nl = geo.n_layers(scheme, dx)
-    several = len(piece.stubs) > 1
-    backs = [0.5 * s.width if several else 0.0 for s in piece.stubs]
-    # every stub runs on past its end: the inflow stub under and around the emitter's
-    # buffer particles (closed there), an outflow stub's floor and walls past its
-    # absorber (open there): water leaves at the stub end with a floor still under it.
-    # Without that lip, water at the very end crept down the floor's end face and
-    # under the floor (measured: a demo junction lost particles below it after 8 s).
-    beyond = [(nl + 2) * dx] * len(piece.stubs)
-    shapes = [_stub_shape(s, b, e) for s, b, e in zip(piece.stubs, backs, beyond)]
-    region = geo.Union(*shapes) if several else shapes[0]
-    corners = []
-    for sh, s in zip(shapes, piece.stubs):
-        for p in (sh.start, sh.end):
-            for a in (-0.5 * s.width, 0.5 * s.width):
-                corners.append(p + a * sh.u)
-                corners.append(p + a * sh.u + sh.top * sh.n)
-    corners = np.array(corners)
-    buffer_room = (nl + 3) * dx
-    lo = corners.min(axis=0) - buffer_room
-    hi = corners.max(axis=0) + buffer_room
+    shapes, backs, beyond, lo, hi = _stub_shapes_and_box(piece, dx, nl)
+    _check_lattice(piece, dx, scheme, lo, hi)
+    region = geo.Union(*shapes) if len(shapes) > 1 else shapes[0]
 
     # the inflow face spans the roadway: 1 m/s, faster when the face would fill more than
     # half the walls, slower (down to MIN_SPEED) when it would be under FACE_MIN_CELLS rows
@@ -255,7 +278,7 @@ def layout(piece: Piece, dx: float, scheme, outlets: str = "free") -> Layout:
     top = emitter.center[2] + 0.5 * face_h
     floor = min(min(sh.start[2], sh.end[2]) for sh in shapes)
     u_max = max(speed, math.sqrt(2 * G * max(top - floor, face_h)))
-    hi[2] = min(hi[2], wall_top + buffer_room)
+    hi[2] = min(hi[2], wall_top + _box_room(nl, dx))
     return Layout(piece, dx, shapes, backs, walls, lo, hi, emitter, absorbers, start_fluid, u_max, face_h, speed,
                   wall_top, beyond)
 

@@ -270,14 +270,16 @@ def probability_map(png, mesh, result, spec, flood_depth: float) -> Path:
                     marked_size=260.0 if len(spec.inrush_nodes) <= 3 else 70.0)
 
 
-def check_plot_path(path: str) -> Path:
+def check_plot_path(path: str, inputs=()) -> Path:
+    """The --plot PNG: writable, and not one of the files the run reads (``inputs``; after
+    loading, the mine's tables and hydrograph files too)."""
     from .writers import OutputPathError
     from .writers._common import check_output_path
 
     if Path(path).suffix.lower() != ".png":
         raise BadInput(f"--plot {path}: the map is a PNG image; give a name ending in .png")
     try:
-        return check_output_path(path, kind="file")
+        return check_output_path(path, kind="file", inputs=inputs)
     except OutputPathError as e:
         raise BadInput(f"--plot {e}") from None
 
@@ -357,10 +359,14 @@ def ensemble(mine, samples, seed, scheduler, workers, connect_timeout, duration,
         if Path(output).suffix.lower() != ".nc":
             raise BadInput(f"-o {output}: an ensemble is written as one NetCDF file; give a name ending in .nc")
         out_path = check_output(output, "netcdf", inputs=(mine,))
-    plot_path = check_plot_path(plot) if plot is not None else None
+    plot_path = check_plot_path(plot, inputs=(mine,)) if plot is not None else None
 
     # 2. the mine and what is uncertain
     the_mine, warns = _load_mine(mine)
+    from .forecast_cmd import refuse_input_files
+    for p in (out_path, plot_path):
+        if p is not None:
+            refuse_input_files(p, the_mine)
     for w in warns:
         click.echo(f"warning: {w}", err=True)
     nodes = candidate_nodes(the_mine, tuple(inrush_nodes), near, within, mine)

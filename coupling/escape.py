@@ -846,9 +846,11 @@ def latest_departure(forecast: Forecast, from_node: str, to_nodes=None, walk_spe
     tnames = sorted(fc.node_id[i] for i in targets)
     t_now = float(fc.times[0]) if now is None else float(now)
     horizon = float(fc.times[-1])
-    if not (math.isfinite(t_now) and fc.times[0] <= t_now <= horizon):
+    if not (math.isfinite(t_now) and 0.0 <= t_now <= horizon):
         raise ValueError(f"now = {t_now:g} s is outside the forecast, which covers {float(fc.times[0]):g} to "
-                         f"{horizon:g} s after the inrush start; give a --now within it")
+                         f"{horizon:g} s after the inrush start; give a time (--now) within it")
+    # before the first report nothing is known to have changed: that report's state holds
+    t_now = max(t_now, float(fc.times[0]))
     reader = fc.reader()
     try:
         net = _Net(fc, float(walk_speed), D, H, reader)

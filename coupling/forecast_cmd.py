@@ -117,6 +117,17 @@ def check_output(path: str, fmt: str, inputs=()) -> Path:
     return p
 
 
+def refuse_input_files(out_path: Path, mine) -> None:
+    """Exit 2 when the output is one of the files the mine was read from (its CSV tables
+    and hydrograph files too, which only reading the mine names)."""
+    from .writers import OutputPathError
+    from .writers._common import refuse_inputs
+    try:
+        refuse_inputs(out_path, mine.files)
+    except OutputPathError as e:
+        raise BadInput(f"-o {e}") from None
+
+
 def _node_check(mine, node: str, option: str, spec: str) -> None:
     ids = mine.node_index()
     if node in ids:
@@ -743,6 +754,8 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
 
     # 2. the mine
     mine, warns = _load_mine(mine_spec)
+    if out_path is not None:
+        refuse_input_files(out_path, mine)
     for w in warns:
         click.echo(f"warning: {w}", err=True)
 

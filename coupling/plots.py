@@ -416,8 +416,11 @@ def plot_all(nc_path, out_dir=None, *, nodes=None, path=None, times_h=None, dpi=
     with ForecastFile(nc_path) as ff:
         for n in list(nodes or []) + list(path or []):
             ff.node_index(n)      # fail on a bad node before drawing anything
-        for h in times_h or []:   # ... and on a profile time the forecast does not hold
-            if not (math.isfinite(h) and ff.times[0] <= h * HOUR <= ff.times[-1]):
+        # ... and on a profile time the forecast does not hold; each time is drawn at its
+        # nearest report, so up to half a report interval past either end is that end
+        slack = 0.5 * float(ff.times[1] - ff.times[0]) if len(ff.times) > 1 else 0.0
+        for h in (times_h or []) if ff.n_edges else []:
+            if not (math.isfinite(h) and ff.times[0] - slack <= h * HOUR <= ff.times[-1] + slack):
                 raise ForecastFileError(f"{nc_path}: --times {h:g} h is outside the forecast, which covers "
                                         f"{ff.times[0] / HOUR:g} to {ff.times[-1] / HOUR:g} h; give times within it")
         made = [plan_view(ff, out / f"{stem}_plan.png", label_nodes=nodes or (), dpi=dpi),

@@ -140,8 +140,9 @@ class Network:
 
 
 # more cells than this is a cell length far too small for the mine (100,000 roadways at the
-# default 12 m make about 2 million): refuse before allocating them, with the fix
-MAX_CELLS = 50_000_000
+# default 12 m make about 2 million): refuse before building them, with the fix. Building
+# takes about 1 kB and 25 us per cell (890 MB and 21 s for 0.88 million), so this is ~10 GB
+MAX_CELLS = 10_000_000
 
 
 def _check_cell_count(mine: Mine, idx: dict[str, int], dx_target: float) -> None:
@@ -151,7 +152,13 @@ def _check_cell_count(mine: Mine, idx: dict[str, int], dx_target: float) -> None
         total = float(np.sum(lengths))
         raise MineError(f"{mine.source}: cells of {dx_target:g} m along {total:,.0f} m of roadway make {n:,.0f} "
                         f"cells, more than the {MAX_CELLS:,} the network model takes; give a cell length of at "
-                        f"least {total / MAX_CELLS:.3g} m (--dx; the default is 12 m)")
+                        f"least {_round_up(total / MAX_CELLS)} m (--dx; the default is 12 m)")
+
+
+def _round_up(x: float) -> str:
+    """``x`` rounded up to two significant figures: a cell length that surely fits."""
+    k = math.floor(math.log10(x)) - 1
+    return f"{math.ceil(x / 10.0 ** k) * 10.0 ** k:.{max(0, -k)}f}"
 
 
 def build_network(mine: Mine, dx_target: float = 20.0, celerity: float = 1000.0) -> Network:

@@ -257,6 +257,7 @@ class Mine:
     crs: str | None = None
     source: str = "<memory>"          # file name, for messages
     description: str = ""
+    files: list[str] = field(default_factory=list)   # every file it was read from (outputs must not replace them)
 
     # -- lookups -------------------------------------------------------------------
     def node_index(self) -> dict[str, int]:

@@ -17,7 +17,8 @@ def _drop_stale_numba_caches(packages):
     inline functions from other files (floodnet.kernels from floodnet.geometry and
     mines.sections; sph.backends from sph.kernels), so after a checkout or edit that
     touches only those, the tests would run the old machine code with no sign of it.
-    One digest over every source of the group decides; a fresh clone has nothing to drop."""
+    One digest over every source of the group decides; a fresh clone has nothing to drop.
+    Caches kept elsewhere (NUMBA_CACHE_DIR) are not looked at."""
     files = sorted(f for p in packages for f in glob.glob(os.path.join(ROOT, p, "**", "*.py"), recursive=True))
     if not files:
         return

@@ -285,8 +285,9 @@ BAD_CASES = {
     "output over a folder that is not a forecast": (["-o", "{tmp}", "--format", "csv"],
                                                     ["not an earlier mineflood CSV forecast"]),
     # /proc takes no new file even for root, whom the permission bits let through: the
-    # check creates one, before the mine is read (it was exit 1 when the writer opened)
-    "output where no file can be created": (["-o", "/proc/out.nc"], ["/proc", "cannot create a file"]),
+    # check creates one, before the mine is read (it was exit 1 when the writer opened);
+    # for other users the permission bits already refuse it
+    "output where no file can be created": (["-o", "/proc/out.nc"], ["/proc", "choose another output path"]),
     "cell length too small for the mine": (["--dx", "1e-6"], ["--dx", "cells", "give a cell length of at least"]),
     # the cache was only found unwritable after a measurement had been paid for (OSError)
     "closure cache that cannot be written": (["--patches", "DIP:closure", "--closure-cache", "/proc/nope"],

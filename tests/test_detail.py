@@ -69,7 +69,18 @@ def test_too_fine_a_resolution_is_exit_2_before_allocating(tmp_path):
     """--dx 0.0001 m asked for 1.4 PiB and ended in a MemoryError (exit 1)."""
     r = _detail(["demo", "--at", "DV1300_3", "--dx", "0.0001", "-o", str(tmp_path / "o")], tmp_path)
     assert r.exit_code == 2
-    assert "--dx 0.0001: too fine" in r.output and "lattice points" in r.output and "or more" in r.output
+    assert "--dx 0.0001: too fine" in r.output and "lattice of about" in r.output and "or more" in r.output
+    # and the spacing it names is one the check takes
+    import re
+    import mines
+    from coupling.detail import _check_lattice, _stub_shapes_and_box
+    from mines.pieces import build_piece
+    from sph import geometry as geo
+    from sph import schemes
+    suggested = float(re.search(r"use --dx ([0-9.]+) or more", r.output).group(1))
+    piece, scheme = build_piece(mines.load("demo"), "DV1300_3"), schemes.get("stable")
+    lo, hi = _stub_shapes_and_box(piece, suggested, geo.n_layers(scheme, suggested))[3:]
+    _check_lattice(piece, suggested, scheme, lo, hi)
 
 
 def test_too_thin_an_inflow_is_exit_2(tmp_path):

@@ -103,6 +103,17 @@ def test_plot_times_outside_the_forecast_exit_2_drawing_nothing(line_nc, tmp_pat
     assert list(tmp_path.iterdir()) == []
 
 
+def test_plot_times_within_half_a_report_of_an_end_are_that_end(line_nc, tmp_path):
+    """Each profile time is drawn at its nearest report: a time rounded a little past the
+    end (under half a report interval) is the end, not an error."""
+    from coupling.writers.ncread import ForecastFile
+    with ForecastFile(line_nc) as ff:
+        t = ff.times
+    past = float(t[-1] + 0.4 * (t[1] - t[0])) / 3600.0
+    r = CliRunner().invoke(plot, [str(line_nc), "-o", str(tmp_path), "--times", f"{past!r}"])
+    assert r.exit_code == 0, r.output
+
+
 def test_escape_bad_node_exits_2(line_nc):
     r = CliRunner().invoke(escape, [str(line_nc), "--from", "Q"])
     assert r.exit_code == 2 and "no node 'Q'" in r.output

@@ -439,3 +439,17 @@ def test_a_part_fed_only_by_a_pump_from_a_drained_part_is_named_as_closed(tmp_pa
     out = into + '\n[[pump]]\nid = "P2"\nnode = "C"\nto = "A"\ncapacity = 0.5\n'
     path = write(tmp_path, out, "out.toml")
     assert not [w for w in mines.validate(mines.load(path)).warnings if "cannot leave" in w]
+
+
+def test_what_spreadsheets_write_is_read(tmp_path):
+    """A trailing comma (a blank cell past the header) and Excel's "CSV UTF-8" byte-order
+    mark are no mistakes; a hydrograph file beside kind = "table" says the same thing."""
+    (tmp_path / "nodes.csv").write_bytes("\ufeffid,x,y,z\nA,0,0,0,\nB,50,0,-1,\n".encode("utf-8"))
+    (tmp_path / "roadways.csv").write_text("id,from,to\nR1,A,B\n")
+    mine = mines.load(write(tmp_path, CSV_MINE))
+    assert [n.id for n in mine.nodes] == ["A", "B"] and mines.validate(mine).errors == []
+    (tmp_path / "h.csv").write_text("time_s,rate_m3s\n0,1\n60,2\n")
+    text = BASE + '\n[[inrush]]\nnode = "A"\nkind = "table"\nfile = "h.csv"\n'
+    m = mines.load(write(tmp_path, text, "hyd.toml"))
+    assert m.inrushes[0].hydrograph.kind == "table" and list(m.inrushes[0].hydrograph.rates) == [1.0, 2.0]
+    assert str(tmp_path / "h.csv") in m.files

@@ -45,10 +45,26 @@ def check_output_path(path: str | os.PathLike, *, kind: str = "file", inputs=())
     probe = temp_sibling(p, ".probe")
     try:
         os.close(os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
-        os.unlink(probe)
     except OSError as e:
         raise OutputPathError(f"{p}: cannot create a file in {parent} ({e.strerror}); choose another output "
                               f"path") from None
+    try:
+        os.unlink(probe)
+    except OSError as e:
+        # the temporary could not be renamed over the target either (an append-only folder)
+        raise OutputPathError(f"{p}: a file created in {parent} cannot be removed again ({e.strerror}), so the "
+                              f"output cannot be written atomically there; choose another output path") from None
+    if kind == "file" and p.is_dir():
+        raise OutputPathError(f"{p}: is a directory; give a file name such as {p / 'forecast.nc'}")
+    if kind == "dir" and p.exists() and not p.is_dir():
+        raise OutputPathError(f"{p}: exists and is not a directory; remove it or choose another name")
+    refuse_inputs(p, inputs)
+    return p
+
+
+def refuse_inputs(p: Path, inputs) -> None:
+    """Raise OutputPathError when the output ``p`` is one of the files ``inputs`` (paths;
+    None entries are skipped): writing there would destroy what the run reads."""
     for src in inputs:
         if src is None:
             continue
@@ -59,11 +75,6 @@ def check_output_path(path: str | os.PathLike, *, kind: str = "file", inputs=())
         if same:
             raise OutputPathError(f"{p}: is the input file {src}; writing there would destroy it. Give another "
                                   f"output name")
-    if kind == "file" and p.is_dir():
-        raise OutputPathError(f"{p}: is a directory; give a file name such as {p / 'forecast.nc'}")
-    if kind == "dir" and p.exists() and not p.is_dir():
-        raise OutputPathError(f"{p}: exists and is not a directory; remove it or choose another name")
-    return p
 
 
 def temp_sibling(target: Path, suffix: str = "") -> Path:

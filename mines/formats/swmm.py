@@ -1129,7 +1129,7 @@ def read_inp(path: str | os.PathLike) -> Mine:
     title = [r.toks[0] for r in sections.get("TITLE", [])]
     mine = Mine(name=title[0] if title else path.stem, nodes=nodes,
                 roadways=[r for lr in links for r in lr.roadways], pumps=[p for p, _ in pumps],
-                inrushes=inrushes, source=src, description="\n".join(title[1:]))
+                inrushes=inrushes, source=src, description="\n".join(title[1:]), files=[str(path)])
     _emit_notes(ctx)
     return mine
 

@@ -184,7 +184,7 @@ def pump_from_dict(d: dict, where: str, line: int | None) -> Pump:
 def read_hydrograph_csv(path: Path, where: str) -> Hydrograph:
     """A hydrograph table from CSV: columns time_s, rate_m3s (a header row is allowed)."""
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")   # -sig: a spreadsheet's "CSV UTF-8" starts with a BOM
     except OSError as e:
         raise MineError(f"{where}: cannot read hydrograph file {str(path)!r}: {e.strerror}") from None
     except UnicodeDecodeError as e:
@@ -207,8 +207,11 @@ def inrush_from_dict(d: dict, base: Path, where: str, line: int | None) -> Inrus
     if "node" not in d:
         raise MineError(f"{where}: an inrush needs 'node'")
     w = f"{where}: inrush at {d['node']!r}"
-    if d.get("file") and any(k in d for k in ("kind", "rate", "ramp_time", "tau", "table")):
-        both = ", ".join(repr(k) for k in ("kind", "rate", "ramp_time", "tau", "table") if k in d)
+    # a file is a table hydrograph: kind = "table" beside it agrees, anything else would be ignored
+    shape_keys = [k for k in ("kind", "rate", "ramp_time", "tau", "table") if k in d
+                  and not (k == "kind" and d[k] == "table")]
+    if d.get("file") and shape_keys:
+        both = ", ".join(repr(k) for k in shape_keys)
         raise MineError(f"{w}: has a hydrograph 'file' and also {both}; the file is the whole hydrograph, so give "
                         f"either the file or the keys")
     if d.get("file"):
@@ -222,7 +225,7 @@ def inrush_from_dict(d: dict, base: Path, where: str, line: int | None) -> Inrus
 
 def _read_csv_table(path: Path, required: tuple[str, ...], allowed: set[str]) -> list[tuple[int, dict]]:
     try:
-        f = open(path, newline="", encoding="utf-8")
+        f = open(path, newline="", encoding="utf-8-sig")
     except OSError as e:
         raise MineError(f"{path}: cannot read table: {e.strerror}") from None
     try:
@@ -249,10 +252,11 @@ def _csv_rows(f, path: Path, required: tuple[str, ...], allowed: set[str]) -> li
     rd.fieldnames = cols
     rows = []
     for row in rd:
-        if None in row:   # csv.DictReader keeps cells beyond the header under the key None
-            raise MineError(f"{path}:{rd.line_num}: {len(row[None])} more cell(s) than the {len(cols)} columns "
-                            f"named in the first row ({', '.join(row[None])!s}); remove them or name their "
-                            f"column")
+        extra = [c for c in row.pop(None, None) or [] if c.strip()]
+        if extra:   # csv.DictReader keeps cells beyond the header under the key None; blank ones
+            # (a trailing comma from a spreadsheet) say nothing
+            raise MineError(f"{path}:{rd.line_num}: {len(extra)} more cell(s) than the {len(cols)} columns "
+                            f"named in the first row ({', '.join(extra)}); remove them or name their column")
         rows.append((rd.line_num, {k: (v.strip() if isinstance(v, str) else v) for k, v in row.items()}))
     return rows
 
@@ -261,7 +265,7 @@ def read_mine(path: str | os.PathLike) -> Mine:
     """Read a mine file. Raises MineError naming the file, item and line."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except OSError as e:
         raise MineError(f"{path}: cannot read the mine file: {e.strerror}") from None
     except UnicodeDecodeError as e:
@@ -291,7 +295,7 @@ def mine_from_document(doc: dict, path: Path, text: str = "") -> Mine:
     if bad:
         raise MineError(f"{src}: [defaults] has unknown key(s) {', '.join(bad)}; allowed: {', '.join(ROADWAY_DEFAULTS)}")
     mine = Mine(name=str(head.get("name", path.stem)), crs=head.get("crs"), source=src,
-                description=str(head.get("description", "")))
+                description=str(head.get("description", "")), files=[src])
     base = path.parent
     tables = doc.get("tables", {})
     for k, d in enumerate(doc.get("node", [])):
@@ -300,6 +304,7 @@ def mine_from_document(doc: dict, path: Path, text: str = "") -> Mine:
         mine.nodes.append(node_from_dict(d, loc, line))
     if "nodes" in tables:
         tp = base / tables["nodes"]
+        mine.files.append(str(tp))
         for ln, row in _read_csv_table(tp, ("id", "x", "y", "z"), NODE_KEYS):
             d = {k: v for k, v in row.items() if v not in (None, "")}
             n = node_from_dict(d, f"{tp}:{ln}", ln)
@@ -311,6 +316,7 @@ def mine_from_document(doc: dict, path: Path, text: str = "") -> Mine:
         mine.roadways.append(roadway_from_dict(d, defaults, loc, line))
     if "roadways" in tables:
         tp = base / tables["roadways"]
+        mine.files.append(str(tp))
         for ln, row in _read_csv_table(tp, ("id", "from", "to"), ROADWAY_KEYS):
             r = roadway_from_dict(row, defaults, f"{tp}:{ln}", ln)
             r.source_file = str(tp)
@@ -323,6 +329,8 @@ def mine_from_document(doc: dict, path: Path, text: str = "") -> Mine:
         loc, line = at("inrush", k)
         _check_keys(d, INRUSH_KEYS, item(loc, "inrush at", d, "node"))
         mine.inrushes.append(inrush_from_dict(d, base, loc, line))
+        if d.get("file"):
+            mine.files.append(str(base / d["file"]))
     return mine
 
 
@@ -371,7 +379,7 @@ def roadway_to_dict(r: Roadway) -> dict:
 
 def _atomic_write(path: Path, text: str):
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
+    tmp.write_text(text, encoding="utf-8")   # what the reader takes, whatever the locale
     os.replace(tmp, path)
 
 
