@@ -67,6 +67,9 @@ class Settings:
                 raise MineError(f"setting {name} must be a positive finite number, got {v!r}")
         if not (math.isfinite(self.wave_courant) and self.wave_courant >= 0):
             raise MineError(f"setting wave_courant must be >= 0, got {self.wave_courant!r}")
+        if self.dx > 1000.0:
+            raise MineError(f"setting dx = {self.dx:g} m: a cell longer than 1 km leaves most roadways one "
+                            f"cell; give a cell length in metres (default 12)")
         if self.limiter not in LIMITERS:
             raise MineError(f"setting limiter must be one of {', '.join(LIMITERS)}, got {self.limiter!r}")
         if self.courant > 1.0:

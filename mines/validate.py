@@ -46,6 +46,12 @@ def _first_at(mine: Mine, item, position: int, kind: str) -> str:
 COORDINATE_LIMIT_M = 1e8
 LENGTH_LIMIT_M = 1e6
 OFFSET_LIMIT_M = 1e4
+# ... and for what flows: the largest inrushes recorded are tens of m^3/s, the largest mine
+# pumps a few; a local loss coefficient K is O(1) (a sharp bend ~1, a closed door is no K);
+# a junction chamber is a room, not a district
+FLOW_LIMIT_M3S = 1e4
+LOSS_LIMIT = 100.0
+AREA_LIMIT_M2 = 1e7
 
 
 def _finite(v) -> bool:
@@ -101,6 +107,9 @@ def validate(mine: Mine) -> ValidationReport:
                     f"mine's elevation datum (m)")
         if n.area is not None and (not _finite(n.area) or n.area <= 0):
             err(f"{w}: junction plan area must be a positive number of m^2, got {n.area!r}")
+        elif n.area is not None and n.area > AREA_LIMIT_M2:
+            err(f"{w}: junction plan area {n.area:g} m^2 is beyond {AREA_LIMIT_M2:g} m^2; give a chamber's floor "
+                f"area in m^2 (a large open volume is a storage node with a table)")
 
     rids: dict[str, int] = {}
     index = {n.id: i for i, n in enumerate(mine.nodes)}
@@ -128,6 +137,9 @@ def validate(mine: Mine) -> ValidationReport:
             v = getattr(r, name)
             if not _finite(v) or v < 0:
                 err(f"{w}: {name} must be a finite number >= 0, got {v!r}")
+            elif name.endswith("loss") and v > LOSS_LIMIT:
+                err(f"{w}: {name} = {v:g} is beyond {LOSS_LIMIT:g}; it is a loss coefficient K (velocity "
+                    f"heads lost), ~0.5 for an entrance and ~1 for a sharp bend")
             elif name.startswith("offset") and v > OFFSET_LIMIT_M:
                 err(f"{w}: {name} = {v:g} m is beyond {OFFSET_LIMIT_M:g} m; an end offset is the height of the "
                     f"roadway's invert above its node's floor")
@@ -170,6 +182,9 @@ def validate(mine: Mine) -> ValidationReport:
             err(f"{w}: curve must be [head_m, flow_m3s] rows of finite numbers")
         elif np.any(c[:, 1] < 0) or (len(c) > 1 and np.any(np.diff(c[:, 0]) <= 0)):
             err(f"{w}: curve heads must increase and flows be >= 0")
+        elif np.any(c[:, 1] > FLOW_LIMIT_M3S) or np.any(np.abs(c[:, 0]) > OFFSET_LIMIT_M):
+            err(f"{w}: curve holds a flow over {FLOW_LIMIT_M3S:g} m^3/s or a head over {OFFSET_LIMIT_M:g} m; give "
+                f"heads in m and flows in m^3/s")
         if not (_finite(p.on_depth) and _finite(p.off_depth)) or p.off_depth < 0 or p.on_depth < p.off_depth:
             err(f"{w}: need 0 <= off_depth <= on_depth, got on={p.on_depth!r}, off={p.off_depth!r}")
 
@@ -180,6 +195,11 @@ def validate(mine: Mine) -> ValidationReport:
         h = inr.hydrograph
         if h.kind in ("constant", "ramp", "decay") and (not _finite(h.rate) or h.rate < 0):
             err(f"{w}: rate must be a finite number >= 0 m^3/s, got {h.rate!r}")
+        peak = h.rate if h.kind in ("constant", "ramp", "decay") else (max(h.rates) if h.rates is not None
+                                                                       and len(h.rates) else 0.0)
+        if _finite(peak) and peak > FLOW_LIMIT_M3S:
+            err(f"{w}: an inflow of {peak:g} m^3/s is beyond {FLOW_LIMIT_M3S:g} m^3/s; give the rate in m^3/s "
+                f"(1 m^3/h = 1/3600 m^3/s)")
 
     if not mine.nodes:
         err(f"{mine.source}: the mine has no nodes")

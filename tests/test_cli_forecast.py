@@ -289,6 +289,7 @@ BAD_CASES = {
     # for other users the permission bits already refuse it
     "output where no file can be created": (["-o", "/proc/out.nc"], ["/proc", "choose another output path"]),
     "cell length too small for the mine": (["--dx", "1e-6"], ["--dx", "cells", "give a cell length of at least"]),
+    "cell length longer than a kilometre": (["--dx", "1e300"], ["dx = 1e+300 m", "longer than 1 km"]),
     # the cache was only found unwritable after a measurement had been paid for (OSError)
     "closure cache that cannot be written": (["--patches", "DIP:closure", "--closure-cache", "/proc/nope"],
                                              ["--closure-cache /proc/nope", "cannot be kept", "--closure-cache none"]),

@@ -453,3 +453,20 @@ def test_what_spreadsheets_write_is_read(tmp_path):
     m = mines.load(write(tmp_path, text, "hyd.toml"))
     assert m.inrushes[0].hydrograph.kind == "table" and list(m.inrushes[0].hydrograph.rates) == [1.0, 2.0]
     assert str(tmp_path / "h.csv") in m.files
+
+
+@pytest.mark.parametrize("addition, fragment", [
+    ("entry_loss = 1e300\n", "entry_loss = 1e+300 is beyond 100"),
+    ('\n[[pump]]\nid = "P"\nnode = "A"\ncapacity = 1e300\n', "pump 'P': curve holds a flow over 10000 m^3/s"),
+    ('\n[[inrush]]\nnode = "A"\nrate = 1e300\n', "an inflow of 1e+300 m^3/s is beyond 10000 m^3/s"),
+])
+def test_a_flow_or_loss_beyond_any_mine_is_refused(tmp_path, addition, fragment):
+    text = BASE + addition
+    path = write(tmp_path, text)
+    assert_names(problems(path), path, fragment)
+
+
+def test_a_junction_room_beyond_any_mine_is_refused(tmp_path):
+    text = BASE.replace('z = 0.0\n', 'z = 0.0\narea = 1e300\n', 1)
+    path = write(tmp_path, text)
+    assert_names(problems(path), path, "node 'A'", "junction plan area 1e+300 m^2 is beyond")
