@@ -236,6 +236,7 @@ class SampleResult:
     wall_s: float
     solver_was_warm: bool              # the solver was compiled (or loaded) in this process before the task
     worker: str = ""                   # where it ran (informative)
+    confined: bool = False             # water was forced into a mine full everywhere (FloodModel.confinement_warning)
 
     def flooded_by(self, times: np.ndarray) -> np.ndarray:
         """(time, node) True where the node has been flooded at or before each time."""
@@ -301,7 +302,8 @@ def _run_sample(mine: Mine, sample: Sample, setup: RunSetup) -> SampleResult:
                         flood_time=never(s.impassable_depth_time), max_depth=np.asarray(s.max_water_depth, float),
                         flooded_volume=volume, inflow_volume=model.inflow_volume,
                         outflow_volume=model.outflow_volume, steps=model.steps,
-                        wall_s=time.perf_counter() - wall0, solver_was_warm=warm, worker=_where())
+                        wall_s=time.perf_counter() - wall0, solver_was_warm=warm, worker=_where(),
+                        confined=model.confinement_warning() is not None)
 
 
 def _where() -> str:
@@ -352,6 +354,7 @@ class EnsembleResult:
     task_wall_s: float                 # sum of the tasks' own wall times
     all_warm: bool                     # every task found the solver compiled in its process
     workers: tuple[str, ...] = ()
+    confined: tuple[int, ...] = ()     # scenarios that forced water into a mine already full everywhere
 
     @property
     def quantile(self) -> dict[float, np.ndarray]:
@@ -373,6 +376,7 @@ class Accumulator:
         self.volume = np.zeros((self.n, len(self.times)))
         self.inflow = np.zeros(self.n)
         self.done = np.zeros(self.n, dtype=bool)
+        self.confined = np.zeros(self.n, dtype=bool)
         self.steps = 0
         self.task_wall = 0.0
         self.all_warm = True
@@ -392,6 +396,7 @@ class Accumulator:
         self.flood_time[r.index] = r.flood_time
         self.volume[r.index] = r.flooded_volume
         self.inflow[r.index] = r.inflow_volume
+        self.confined[r.index] = bool(r.confined)
         self.steps += int(r.steps)
         self.task_wall += float(r.wall_s)
         self.all_warm &= bool(r.solver_was_warm)
@@ -423,7 +428,8 @@ class Accumulator:
             expected_flooded_volume=self.volume.mean(axis=0), scenario_flooded_volume=end_volume.copy(),
             scenario_nodes_flooded=counts, scenario_inflow_volume=self.inflow.copy(),
             most_likely=int(np.argmin(distance)), worst=worst, steps=self.steps, task_wall_s=self.task_wall,
-            all_warm=self.all_warm, workers=tuple(sorted(self.workers)))
+            all_warm=self.all_warm, workers=tuple(sorted(self.workers)),
+            confined=tuple(int(k) for k in np.nonzero(self.confined)[0]))
 
 
 # ======================================================================================

@@ -181,7 +181,22 @@ def ensemble_summary(mine, mesh, spec, setup, samples, result, *, seed, where, w
                 "scenarios_per_minute": 60.0 * n / wall_s if wall_s > 0 else None,
                 "task_wall_s": result.task_wall_s, "steps": result.steps, "solver_warm_in_every_task": result.all_warm},
         "output": str(output) if output else None, "plot": str(plot) if plot else None,
+        "warnings": confinement_warnings(result),
     }
+
+
+def confinement_warnings(result) -> list[str]:
+    """What the summary must say when scenarios forced water into a mine full everywhere:
+    their levels after that are the slot's (floodnet.model.FloodModel.confinement_warning);
+    their flood and arrival times, which come before, stand."""
+    k = result.confined
+    if not k:
+        return []
+    shown = ", ".join(str(i) for i in k[:8]) + (", ..." if len(k) > 8 else "")
+    return [f"in {len(k)} of {result.n_samples} scenarios (scenario {shown}) the mine was full everywhere and water "
+            f"still flowed in faster than it left: their depths after that are not a forecast (a real inrush "
+            f"would slow against that pressure), though when each place flooded stands. Run one of them with "
+            f"'mineflood forecast' to see when and how high"]
 
 
 def _dur_or(word: str):
@@ -236,6 +251,8 @@ def format_summary(d: dict) -> str:
         c = d[key]
         row(label, f"scenario {c['scenario']} ({note}): {c['description']}; floods {c['nodes_flooded']} nodes, "
                    f"{c['flooded_volume_m3']:,.0f} m3 at the end")
+    for w in d.get("warnings", []):
+        row("warning", w)
     r = d["run"]
     spm = r["scenarios_per_minute"]
     row("run", f"{e['samples']} scenarios in {r['wall_s']:.1f} s" + (f" ({spm:,.0f} per minute)" if spm else "")

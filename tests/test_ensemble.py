@@ -116,6 +116,26 @@ def test_a_pump_failing_stops_its_outflow_at_the_failure_time(demo):
     assert at_0.flooded_volume[-1] > at_600.flooded_volume[-1] > never.flooded_volume[-1]
 
 
+def test_scenarios_that_force_water_into_a_full_mine_are_named():
+    """A closed 100 m heading (1,200 m^3, no way out) under 1 m^3/s for 2 h is full after
+    20 min; the 6,000 m^3 after that only compress the slot. The scenario says so, and the
+    summary names it; a scenario that stops at 10 minutes does not."""
+    from floodnet_cases import straight
+    from coupling.ensemble_cmd import confinement_warnings
+    m = straight(length=100.0, width=4.0, height=3.0, n=0.03, inflow=1.0)
+    setup = E.RunSetup(duration=7200.0, report_interval=600.0)
+    full = E.run_sample(m, E.Sample(0, "A", 1.0, NEVER, NEVER, ()), setup)
+    short = E.run_sample(m, E.Sample(1, "A", 1.0, NEVER, 600.0, ()), setup)
+    assert full.confined and not short.confined
+    acc = E.Accumulator(2, len(m.nodes), setup.report_times())
+    acc.add(full)
+    acc.add(short)
+    res = acc.result()
+    assert res.confined == (0,)
+    w = confinement_warnings(res)
+    assert len(w) == 1 and "in 1 of 2 scenarios (scenario 0)" in w[0]
+
+
 def test_flood_times_are_the_solvers_per_step_first_crossing(demo):
     sample = E.Sample(0, "DH1300E3_1", 2.0, 8 * 3600.0, NEVER, (NEVER,))
     r = E.run_sample(demo, sample, SETUP)

@@ -142,6 +142,8 @@ def _define_and_write(ds, mesh, result, samples, pump_ids, setup, spec, seed, ve
         "arrival_depth": arrival_depth,
         "most_likely_scenario": np.int32(result.most_likely),
         "worst_scenario": np.int32(result.worst),
+        # scenarios whose depths, once the mine was full everywhere, are the slot's
+        "confined_scenarios": " ".join(str(k) for k in result.confined),
         "ensemble": scenario_json({"spec": spec.to_dict() if spec is not None else None,
                                    "setup": setup.to_dict() if setup is not None else None,
                                    "samples": len(samples), "seed": seed}),
