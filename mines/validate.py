@@ -148,8 +148,16 @@ def validate(mine: Mine) -> ValidationReport:
         elif r.length is not None and r.length > LENGTH_LIMIT_M:
             err(f"{w}: length {r.length:g} m is beyond {LENGTH_LIMIT_M:g} m; give it in metres")
         if ends_ok:
+            a, b = mine.nodes[index[r.from_node]], mine.nodes[index[r.to_node]]
             if r.from_node == r.to_node:
                 err(f"{w}: both ends are node {r.from_node!r}; a roadway must join two different nodes")
+            elif (r.length is not None and _finite(r.length) and r.length > 0 and
+                  all(_finite(v) for v in (a.z, b.z, r.offset_from, r.offset_to))):
+                drop = abs((a.z + r.offset_from) - (b.z + r.offset_to))
+                if r.length < drop * (1.0 - 1e-9):
+                    # steeper than vertical: a 0.1 m roadway falling 0.45 m stopped the solver
+                    err(f"{w}: its length {r.length:g} m is shorter than the {drop:g} m its inverts differ in "
+                        f"height; a roadway is at least as long as it falls: fix 'length' or the nodes' z")
             elif r.length is None:
                 try:
                     length = mine.roadway_length(r, index)

@@ -470,3 +470,13 @@ def test_a_junction_room_beyond_any_mine_is_refused(tmp_path):
     text = BASE.replace('z = 0.0\n', 'z = 0.0\narea = 1e300\n', 1)
     path = write(tmp_path, text)
     assert_names(problems(path), path, "node 'A'", "junction plan area 1e+300 m^2 is beyond")
+
+
+def test_a_roadway_shorter_than_its_fall_is_refused(tmp_path):
+    """R1 falls 1 m (z 0 to -1): a length of 0.1 m would be steeper than vertical, and
+    the network solver's time step collapsed on such a roadway."""
+    text = BASE + "length = 0.1\n"
+    path = write(tmp_path, text)
+    assert_names(problems(path), path, "roadway 'R1'", "length 0.1 m is shorter than the 1 m its inverts differ")
+    ok = write(tmp_path, BASE + "length = 1.5\n", "ok.toml")
+    assert mines.validate(mines.load(ok)).errors == []
