@@ -745,6 +745,10 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
     start_iso = _check_start(start)
     if rate is not None and not (math.isfinite(rate) and rate >= 0):
         raise BadInput(f"--rate {rate!r}: the inflow rate must be a finite number >= 0 m3/s (e.g. --rate 2.5)")
+    from mines.validate import FLOW_LIMIT_M3S
+    if rate is not None and rate > FLOW_LIMIT_M3S:
+        raise BadInput(f"--rate {rate:g}: an inflow beyond {FLOW_LIMIT_M3S:g} m3/s is a unit slip; give the rate in "
+                       f"m3/s (1 m3/h = 1/3600 m3/s)")
     if fmt is not None and output is None:
         raise BadInput(f"--format {fmt} needs -o PATH (where to write the forecast)")
     out_path = None

@@ -267,6 +267,7 @@ BAD_CASES = {
     "unknown report node": (["--node", "DIPP"], ["DIPP", "--node", "did you mean 'DIP'"]),
     "negative rate": (["--rate", "-1"], ["--rate", ">= 0"]),
     "NaN rate": (["--rate", "nan"], ["--rate", "nan", "finite"]),
+    "rate beyond any inrush": (["--rate", "1e300"], ["--rate 1e+300", "beyond 10000 m3/s"]),
     "unparsable duration": (["--duration", "5parsecs"], ["--duration", "5parsecs", "10min"]),
     "zero duration": (["--duration", "0"], ["--duration", "longer than zero"]),
     "report longer than duration": (["--duration", "10min", "--report", "1h"], ["--report", "longer than"]),
