@@ -126,11 +126,6 @@ def _round_down(x: float) -> str:
     return f"{math.floor(x / e + 1e-9) * e:.3g}"
 
 
-def _round_up(x: float) -> str:
-    e = 10 ** math.floor(math.log10(x) - 1)
-    return f"{math.ceil(x / e - 1e-9) * e:.3g}"
-
-
 def _stub_shape(stub: Stub, back: float, beyond: float = 0.0):
     """The stub's Roadway, from ``back`` metres (in plan) behind the node to ``beyond``
     metres past the stub end."""
@@ -173,6 +168,7 @@ def _box_room(nl: int, dx: float) -> float:
 def _check_lattice(piece: Piece, dx: float, scheme, lo, hi) -> None:
     """Refuse a spacing whose wall lattice (the whole box, ``sph.geometry.sample_walls``)
     would pass MAX_LATTICE_POINTS, before it is allocated, naming the finest that fits."""
+    from floodnet.network import round_up
     from sph import geometry as geo
 
     def points(d, box):
@@ -188,7 +184,7 @@ def _check_lattice(piece: Piece, dx: float, scheme, lo, hi) -> None:
         fine *= 1.02
     raise MineError(f"--dx {dx:g}: too fine for this piece: its walls would be sampled on a lattice of about "
                     f"{n:,.0f} points, more than the {MAX_LATTICE_POINTS:,} a run takes (memory, and days of "
-                    f"stepping); use --dx {_round_up(fine)} or more")
+                    f"stepping); use --dx {round_up(fine)} or more")
 
 
 def layout(piece: Piece, dx: float, scheme, outlets: str = "free") -> Layout:

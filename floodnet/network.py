@@ -152,11 +152,12 @@ def _check_cell_count(mine: Mine, idx: dict[str, int], dx_target: float) -> None
         total = float(np.sum(lengths))
         raise MineError(f"{mine.source}: cells of {dx_target:g} m along {total:,.0f} m of roadway make {n:,.0f} "
                         f"cells, more than the {MAX_CELLS:,} the network model takes; give a cell length of at "
-                        f"least {_round_up(total / MAX_CELLS)} m (--dx; the default is 12 m)")
+                        f"least {round_up(total / MAX_CELLS)} m (--dx; the default is 12 m)")
 
 
-def _round_up(x: float) -> str:
-    """``x`` rounded up to two significant figures: a cell length that surely fits."""
+def round_up(x: float) -> str:
+    """``x`` rounded up to two significant figures, as text: a size that surely fits (the
+    cell length here, the particle spacing of coupling.detail)."""
     k = math.floor(math.log10(x)) - 1
     return f"{math.ceil(x / 10.0 ** k) * 10.0 ** k:.{max(0, -k)}f}"
 
