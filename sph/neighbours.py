@@ -264,13 +264,15 @@ def count_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, re
 
 
 @njit(cache=True, inline="always")
-def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, off, nbr):
-    """Writes the list of particle ``i`` into ``nbr[off[i]:off[i+1]]``; shared with the CUDA backend."""
+def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, k0, cap, nbr):
+    """Writes the list of particle ``i`` into ``nbr`` from ``k0`` on, at most ``cap``
+    entries, and returns its length (the entries past ``cap`` are counted, not
+    written); shared with the CUDA backend."""
     fixed = kind[i] == 1
     cx, cy, cz = cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], lo, inv_cell, nx, ny, nz)
     x0 = max(cx - reach, 0)
     x1 = min(cx + reach, nx - 1)
-    k = off[i]
+    c = 0
     for zz in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
         for yy in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
             base = nx * (yy + ny * zz)
@@ -281,36 +283,135 @@ def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, rea
                 dy = pos[i, 1] - pos[j, 1]
                 dz = pos[i, 2] - pos[j, 2]
                 if dx * dx + dy * dy + dz * dz < r2max:
-                    nbr[k] = j
-                    k += 1
+                    if c < cap:
+                        nbr[k0 + c] = j
+                    c += 1
+    return c
 
 
 @njit(cache=True, parallel=True, _nrt=False)
-def _count_pairs(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, cnt):
+def _count_pairs(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, which, cnt):
     r2max = radius * radius
-    for i in prange(pos.shape[0]):
-        cnt[i] = count_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach)
+    for ii in prange(which.shape[0]):
+        cnt[ii] = count_pairs_at(which[ii], pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach)
 
 
 @njit(cache=True, parallel=True, _nrt=False)
-def _fill_pairs(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, off, nbr):
+def _fill_pairs(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, which, off, nbr):
+    """Lists of particles ``which[ii]`` into ``nbr[off[ii]:off[ii+1]]``."""
     r2max = radius * radius
-    for i in prange(pos.shape[0]):
-        fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, off, nbr)
+    for ii in prange(which.shape[0]):
+        fill_pairs_at(which[ii], pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, off[ii],
+                      off[ii + 1] - off[ii], nbr)
+
+
+@njit(cache=True, _nrt=False)
+def _count_walls(kind, moving, moff, mnbr, cnt):
+    """cnt[w] += 1 for each moving particle in whose list wall particle w is."""
+    for ii in range(moving.shape[0]):
+        for k in range(moff[ii], moff[ii + 1]):
+            j = mnbr[k]
+            if kind[j] == 1:
+                cnt[j] += 1
+
+
+@njit(cache=True, parallel=True, _nrt=False)
+def _place_moving(moving, moff, mnbr, off, nbr):
+    for ii in prange(moving.shape[0]):
+        o = off[moving[ii]] - moff[ii]
+        for k in range(moff[ii], moff[ii + 1]):
+            nbr[o + k] = mnbr[k]
+
+
+@njit(cache=True, _nrt=False)
+def _place_walls(kind, moving, moff, mnbr, off, fill, nbr):
+    """Each wall's list: the moving particles that have it in theirs, in ascending
+    order (the moving particles are visited in ascending order) -- which is the order
+    a walk of the wall's own cells gives."""
+    for ii in range(moving.shape[0]):
+        i = moving[ii]
+        for k in range(moff[ii], moff[ii + 1]):
+            j = mnbr[k]
+            if kind[j] == 1:
+                nbr[off[j] + fill[j]] = i
+                fill[j] += 1
+
+
+#: most entries of the one-walk slab of ``build_lists`` (int32: 512 MiB)
+SLAB_MAX = 2 ** 27
+#: the slab's size is taken from every SLAB_SAMPLE-th moving particle's list
+SLAB_SAMPLE = 32
+
+
+@njit(cache=True, parallel=True, _nrt=False)
+def _fill_slab(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, which, cap, slab, cnt):
+    """One walk per particle: the list of ``which[ii]`` into ``slab[ii * cap:]``, at
+    most ``cap`` entries; ``cnt[ii]`` = its true length (more than ``cap``: overflow)."""
+    r2max = radius * radius
+    for ii in prange(which.shape[0]):
+        cnt[ii] = fill_pairs_at(which[ii], pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach,
+                                ii * cap, cap, slab)
+
+
+@njit(cache=True, parallel=True, _nrt=False)
+def _compact_slab(which, cap, slab, moff, mnbr):
+    for ii in prange(which.shape[0]):
+        k0 = ii * cap
+        o = moff[ii]
+        for k in range(moff[ii + 1] - o):
+            mnbr[o + k] = slab[k0 + k]
 
 
 def build_lists(pos, kind, radius, cells: CellList):
     """Neighbour lists (CSR: ``off``, ``nbr``) within ``radius`` of cell-sorted
     particles: every neighbour j != i for moving particles, only moving
-    neighbours for fixed wall particles (kind 1).  ``radius = rc + skin``: the
-    lists stay valid until some particle has moved ``skin / 2``."""
+    neighbours for fixed wall particles (kind 1), each list in ascending order.
+    ``radius = rc + skin``: the lists stay valid until some particle has moved
+    ``skin / 2``.
+
+    Only the moving particles walk their cells.  A wall particle's list is read off
+    theirs (the distance test is symmetric to the bit, and so is the cell reach),
+    instead of walking its own cells: walls are most of the particles and most of
+    them have no moving neighbour, and walking their cells was 3/4 of the build.
+    With the one walk below, the build of the 3D dam break (61k particles, 45k of
+    them walls, t = 0.25 s, 2 threads) went from 130 to 42 ms.
+    The lists are the same, entry for entry, as a walk from every particle
+    (``count_pairs_at``/``fill_pairs_at``, which the CUDA backend runs per particle)."""
     n = pos.shape[0]
-    cnt = np.empty(n, dtype=np.int64)
-    _count_pairs(pos, kind, radius, *cells.args(), cnt)
+    moving = np.nonzero(kind != 1)[0]
+    nm = moving.shape[0]
+    mcnt = np.empty(nm, dtype=np.int64)
+    moff = np.zeros(nm + 1, dtype=np.int64)
+    # One walk into a slab of `cap` entries per particle, sized from an exact count of
+    # every SLAB_SAMPLE-th moving particle, instead of a counting walk and a filling walk (which
+    # cost the same: 23 and 24 ms of the 61k scene's build).  If some list is longer
+    # than `cap`, or the slab would pass SLAB_MAX entries, the two walks.
+    sample = moving[::SLAB_SAMPLE]
+    scnt = np.empty(sample.shape[0], dtype=np.int64)
+    _count_pairs(pos, kind, radius, *cells.args(), sample, scnt)
+    cap = int(1.25 * scnt.max()) + 16 if sample.shape[0] else 1
+    slab_ok = nm * cap <= SLAB_MAX
+    if slab_ok:
+        slab = np.empty(max(nm * cap, 1), dtype=np.int32)
+        _fill_slab(pos, kind, radius, *cells.args(), moving, cap, slab, mcnt)
+        slab_ok = nm == 0 or mcnt.max() <= cap
+    else:
+        _count_pairs(pos, kind, radius, *cells.args(), moving, mcnt)
+    np.cumsum(mcnt, out=moff[1:])
+    mnbr = np.empty(max(int(moff[-1]), 1), dtype=np.int32)
+    if slab_ok:
+        _compact_slab(moving, cap, slab, moff, mnbr)
+    else:
+        _fill_pairs(pos, kind, radius, *cells.args(), moving, moff, mnbr)
+    slab = None
+    cnt = np.zeros(n, dtype=np.int64)
+    cnt[moving] = mcnt
+    _count_walls(kind, moving, moff, mnbr, cnt)
     off = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(cnt, out=off[1:])
     nbr = np.empty(off[-1], dtype=np.int32)
-    _fill_pairs(pos, kind, radius, *cells.args(), off, nbr)
+    _place_moving(moving, moff, mnbr, off, nbr)
+    _place_walls(kind, moving, moff, mnbr, off, np.zeros(n, dtype=np.int64), nbr)
     return off, nbr
 
 

@@ -195,12 +195,10 @@ class Simulation:
         be.sort_by_cell(st, self.cells, self._check_domain)
         self._stale = be.RESIDENT
         self._lists = be.build_lists(st.pos, st.kind, self.rc + self.skin, self.cells)
-        # the pairs inside rc, recorded by the force pass for the next density-rate pass
-        self._record_near = self.continuity and be.RECORD_NEAR
-        self._near = (be.near_lists(self._lists[1].shape[0], st.n) if self._record_near
-                      else be.near_lists(0, 0))
         self._ref = be.copy(st.pos)
         self._fluid, self._moving, self._walls = be.active_sets(st.kind, self._lists[0])
+        # the pairs the force (and density-rate) pass walks, in the backend's form
+        self._pairs = be.force_pairs(st.kind, *self._lists, self._moving, self.continuity)
         self.rebuilds += 1
         return self._lists
 
@@ -219,7 +217,7 @@ class Simulation:
                          s.kernel, self.rc, self.dim, s.eos, self.rho0, self.c0, self._walls, off, nbr)
         be.forces(pa.pos, pa.vel, pa.rho, be.reciprocal(pa.rho), pa.p, pa.m, pa.kind, pa.acc, g[0], g[1], g[2],
                   s.kernel, self.rc, self.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha,
-                  self.c0, self._moving, off, nbr, self._record_near, *self._near)
+                  self.c0, self._moving, self._pairs)
         self._evaluated = True
         self._stale = be.RESIDENT
 
@@ -230,7 +228,7 @@ class Simulation:
         pa, s, be = self.state, self.scheme, self.backend
         be.density_rate(pa.pos, pa.vel, pa.rho, be.reciprocal(pa.rho), pa.m, pa.kind, pa.drho, self.gravity[2],
                         s.kernel, self.rc, self.dim, s.delta, self.rho0, self.c0,
-                        self._fluid, *self._lists, self._record_near, *self._near)
+                        self._fluid, self._moving, self._pairs)
 
     def time_step(self) -> float:
         """min of the CFL, force and viscous limits (and ``dt_max``)."""

@@ -8,10 +8,12 @@ runs happen in one subprocess (this file run as a script) that prints its
 measurements as JSON; the tests below judge them.
 
 Precision and tolerance.  Both backends compute in float64 and, by design,
-evaluate the same per-particle functions on the same cell-sorted order with the
-same neighbour lists, so every sum has the same terms in the same order.  What
-can differ is how each compiled body fuses multiply-adds and (CPU fast-math)
-reassociates: a few ulp (~1e-16 relative) per operation.  Over the few steps
+evaluate the same pair functions on the same cell-sorted order with the same
+neighbour lists, so every sum has the same terms.  What can differ is their
+order (the CPU takes each pair once and adds the partner's share from a chunk
+buffer, ``sph.backends.cpu.HalfPairs``; CUDA sums each particle's list), how
+each compiled body fuses multiply-adds and (CPU fast-math) reassociates: a few
+ulp (~1e-16 relative) per operation.  Over the few steps
 run here that stays far below 1e-12 of each quantity's scale (dx for
 positions, c0 for velocities, rho0 for densities, rho0 dp/drho for pressures:
 ``benchmarks/gpu_check.py``'s ``scales``); measured: at most 5e-15 (the

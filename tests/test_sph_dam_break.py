@@ -46,11 +46,14 @@ SCHEMES = ["stable", "paper"]
 def test_surge_front_follows_the_experiments(name):
     sim, fr, log = run(name)
     t, x = fr[:, 0], fr[:, 1]
-    # the front starts at the column width and never moves back by more than
-    # 1.5 particle spacings (the tip particle of a discrete front joins or leaves
-    # it; the measured worst step back is 1.1 dx for the paper scheme)
+    # the front starts at the column width and never moves back by much.  How far
+    # the tip may step back is a property of the scheme: the stable scheme's front
+    # stepped back at most 0.11 dx in each of 10 runs whose start positions differed
+    # by 0 to 1e-10 relative; the paper scheme's splashing tip breaks off in groups,
+    # and its worst step back in the same 10 runs ranged over 0.28-3.77 dx (which
+    # splash happens is decided by rounding)
     assert x[0] == pytest.approx(A, rel=1e-9)
-    assert np.all(np.diff(x) >= -1.5 * sim.dx)
+    assert np.all(np.diff(x) >= -(0.5 if name == "stable" else 5.0) * sim.dx)
     assert x[-1] > 3.0 * A
     for fname, src in (("koshizuka_oka_1996_dam_break_front.csv", ("KO_exp",)),
                        ("martin_moyce_1952_n2_2_surge_front.csv", ("P1", "P2"))):

@@ -1,6 +1,7 @@
-"""Bitwise determinism on the CPU: every loop writes only its own particle (gather
-form) and the cell sort is stable, so the result does not depend on the run
-or on the thread count."""
+"""Bitwise determinism on the CPU: the gather loops write only their own particle,
+the pairwise passes add partners' shares into the rows of a fixed number of
+chunks summed in chunk order (``sph.backends.cpu.HalfPairs``), and the cell sort
+is stable, so the result does not depend on the run or on the thread count."""
 import numba
 import numpy as np
 import pytest

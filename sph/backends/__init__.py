@@ -3,8 +3,10 @@
 ``density_rate``, ``extrema``, ``first_bad``, ``kick``, ``kick_density``,
 ``drift``, ``energies``) over flat particle arrays, and the state and
 neighbour functions (``upload``, ``download``, ``sort_by_cell``,
-``build_lists``, ``active_sets``, ``max_displacement``, ``copy``,
-``reciprocal``); ``sph.Simulation`` only calls those.
+``build_lists``, ``active_sets``, ``force_pairs``, ``max_displacement``,
+``copy``, ``reciprocal``); ``sph.Simulation`` only calls those.
+``force_pairs`` gives the pairs the force and density-rate passes walk, in the
+backend's own form (the CPU: each pair once; CUDA: each particle's whole list).
 
 * ``cpu``: Numba-parallel loops (``sph.backends.cpu``).
 * ``cuda``: the same loop bodies as CUDA kernels (``sph.backends.cuda``); needs

@@ -1,20 +1,34 @@
 """CPU backend: parallel Numba loops over cell-sorted particles.
 
-Each neighbour loop is a ``prange`` over particles that writes only to its own particle
-(gather form, no atomics), so results do not depend on the thread count or
-schedule: with a fixed thread count -- in fact with any -- runs are bitwise
-reproducible.  Neighbours come from Verlet lists (CSR ``nbr_off``, ``nbr``)
-built from the cell sort within ``rc + skin`` and reused until a particle has
-moved ``skin/2`` (``sph.neighbours.build_lists``); the pair loops test
-``r < rc`` themselves.  Each loop runs over an index array ``active`` of the
-particles it updates (fluid; fluid + buffer; walls that have moving
-neighbours): walls are most of the particles and sit together in memory, so
-looping over all particles would leave one thread idle (measured: 1.6x
-instead of 1.9x on 2 threads).
+Neighbours come from Verlet lists (CSR ``nbr_off``, ``nbr``) built from the
+cell sort within ``rc + skin`` and reused until a particle has moved ``skin/2``
+(``sph.neighbours.build_lists``); the pair loops test ``r < rc`` themselves.
 
-One thread per particle: the body of every loop is its own ``*_at(i, ...)``
-function (inlined here), and the CUDA backend (``sph.backends.cuda``) runs
-the very same functions, one GPU thread per particle.  The loop-invariant
+Two loop forms:
+
+* Gather (``summation_density``, ``wall_pressure``): a ``prange`` over the
+  particles it updates, each writing only its own particle, no atomics.
+* One pass per pair (``forces``, ``density_rate``): the pressure, viscous,
+  continuity and diffusion terms of a pair are antisymmetric (or symmetric) in
+  (i, j), so each moving pair is evaluated once and applied to both particles
+  (``HalfPairs``, built from the lists by ``force_pairs``).  That halves the
+  fluid-fluid pairs: measured 1.8x on the force pass and 1.25x on the
+  continuity pass (3D dam break, 61k particles, 2 threads).  A chunk of
+  particles adds what its pairs give to their partners into its own rows, so
+  there are no atomics here either, and the rows are summed in chunk order.
+
+Both forms give results that do not depend on the thread count or schedule
+(the chunks are a fixed number, ``PAIR_CHUNKS``): runs are bitwise
+reproducible.  Each loop runs over an index array ``active`` of the particles
+it updates (fluid; fluid + buffer; walls that have moving neighbours): walls
+are most of the particles and sit together in memory, so looping over all
+particles would leave one thread idle (measured: 1.6x instead of 1.9x on
+2 threads).
+
+The per-particle and per-pair bodies (``*_at(i, ...)``, ``force_pair``,
+``density_rate_pair``) are inlined here, and the CUDA backend
+(``sph.backends.cuda``) runs the very same functions in gather form, one GPU
+thread per particle (``forces_at``, ``density_rate_at``).  The loop-invariant
 constants are computed once per loop by ``*_constants`` for both.
 
 Loops per force evaluation:
@@ -25,12 +39,12 @@ Loops per force evaluation:
   once per step ``density_rate`` (continuity + delta-SPH) with the half-step
   velocity, before the drift (see ``sph.integrators``).  The drift comes after
   it, so it runs at the positions of the last ``forces``, which records the pairs
-  inside rc and their kernel gradients for it (``near_lists``).
+  inside rc and their kernel gradients for it (``HalfPairs.record``).
 
 Besides the loops, a backend offers what ``sph.Simulation`` needs to keep the
 particle state where the backend computes (here: the host ``Particles``
 itself): ``upload``, ``download``, ``sort_by_cell``, ``build_lists``,
-``active_sets``, ``max_displacement``, ``near_lists``, ``copy``, ``reciprocal``.
+``active_sets``, ``force_pairs``, ``max_displacement``, ``copy``, ``reciprocal``.
 """
 from __future__ import annotations
 
@@ -48,10 +62,6 @@ from sph.particles import BOUNDARY, BUFFER, FLUID
 NAME = "cpu"
 #: the particle state lives in host memory: ``Simulation.particles`` is the state
 RESIDENT = False
-#: the force pass records the pairs inside rc for the continuity pass (``near_lists``):
-#: here the pair loops are bound by latency and arithmetic, not by bytes
-RECORD_NEAR = True
-
 #: floating-point relaxations for the pair loops: reciprocals, contraction
 #: (FMA), reassociation, approximate functions, no signed zeros -- but *not*
 #: "no NaN / no Inf", so a NaN still propagates to ``first_bad``, which stops
@@ -177,27 +187,66 @@ def gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk):
 
 
 @njit(**BODY)
+def position_velocity(i, pos, vel):
+    """(x, y, z, u, v, w) of particle ``i``."""
+    return pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2]
+
+
+@njit(**BODY)
+def relative_velocity(ui, vi, wi, vel, j, dx, dy, dz):
+    """(v_ij, v_ij . x_ij): the velocity of i relative to j and its component along x_ij."""
+    du = ui - vel[j, 0]
+    dv = vi - vel[j, 1]
+    dw_ = wi - vel[j, 2]
+    return du, dv, dw_, du * dx + dv * dy + dw_ * dz
+
+
+@njit(**BODY)
+def force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi, pj, irj, rhoj, rc, h, eta2,
+               lap, avc, pg, laminar, mu, alpha):
+    """Acceleration of i per unit mass of j from the pair (i, j): ``a_i += m_j s``.
+    ``s`` is antisymmetric in (i, j) -- x_ij and v_ij change sign, every coefficient
+    is symmetric -- so the same pair gives ``a_j -= m_i s`` (the CPU's one-pass-per-pair
+    ``forces``).  Pressure gradient (``eq.pressure_coef`` with the reciprocals
+    precomputed, ``pi_r2 = p_i / rho_i^2``), artificial viscosity for approaching
+    pairs (``eq.artificial_viscosity``, ``avc = alpha c0 h``), laminar viscosity."""
+    if pg == eq.PG_MEAN:
+        coef = 0.5 * (pi + pj) * iri * irj
+    else:
+        coef = pi_r2 + pj * irj * irj
+    if alpha > 0.0 and vdotx < 0.0:
+        coef += -avc * vdotx / (r2 + eta2) * 2.0 / (rhoi + rhoj)
+    f = coef * dwr
+    sx = -f * dx
+    sy = -f * dy
+    sz = -f * dz
+    if laminar == eq.LAM_MULLER:
+        lv = mu * lap * (rc - r) * iri * irj   # kn.lap_visc
+        sx -= lv * du
+        sy -= lv * dv
+        sz -= lv * dw_
+    elif laminar == eq.LAM_MORRIS:
+        lv = eq.morris_coef(mu, dwr, r2, h, rhoi, rhoj)
+        sx += lv * du
+        sy += lv * dv
+        sz += lv * dw_
+    return sx, sy, sz
+
+
+@njit(**BODY)
 def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu,
-              alpha, nbr_off, nbr, record, near_j, near_dwr, near_n):
-    """With ``record``, the pairs inside rc are recorded in ``near_*`` (``near_lists``)
-    for ``density_rate_at``, which runs at these same positions.
-    (Numba inlines no call of more than 30 arguments, and loses the writes to a
-    tuple of arrays inlined into a parallel loop -- measured -- hence the pair
-    constants are taken here and the arrays passed one by one.)"""
+              alpha, nbr_off, nbr):
+    """Acceleration of particle ``i`` summed over its whole list: the gather form, the
+    CUDA backend's force pass (one GPU thread per particle).  The CPU evaluates each
+    pair once instead (``forces``)."""
     rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
-    c = nbr_off[i]
     ki = kind[i]
     if ki != FLUID and ki != BUFFER:
         acc[i, 0] = 0.0
         acc[i, 1] = 0.0
         acc[i, 2] = 0.0
         return
-    xi = pos[i, 0]
-    yi = pos[i, 1]
-    zi = pos[i, 2]
-    ui = vel[i, 0]
-    vi = vel[i, 1]
-    wi = vel[i, 2]
+    xi, yi, zi, ui, vi, wi = position_velocity(i, pos, vel)
     rhoi = rho[i]
     iri = inv_rho[i]
     pi = p[i]
@@ -210,43 +259,16 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
         ok, dx, dy, dz, r2, r, dwr = gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk)
         if not ok:
             continue
-        if record:
-            near_j[c] = j
-            near_dwr[c] = dwr
-            c += 1
+        du, dv, dw_, vdotx = relative_velocity(ui, vi, wi, vel, j, dx, dy, dz)
+        sx, sy, sz = force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi, p[j],
+                                inv_rho[j], rho[j], rc, h, eta2, lap, avc, pg, laminar, mu, alpha)
         mj = m[j]
-        irj = inv_rho[j]
-        du = ui - vel[j, 0]
-        dv = vi - vel[j, 1]
-        dw_ = wi - vel[j, 2]
-        vdotx = du * dx + dv * dy + dw_ * dz
-        # eq.pressure_coef with the reciprocals precomputed
-        if pg == eq.PG_MEAN:
-            coef = 0.5 * (pi + p[j]) * iri * irj
-        else:
-            coef = pi_r2 + p[j] * irj * irj
-        if alpha > 0.0 and vdotx < 0.0:
-            # eq.artificial_viscosity
-            coef += -avc * vdotx / (r2 + eta2) * 2.0 / (rhoi + rho[j])
-        f = mj * coef * dwr
-        ax -= f * dx
-        ay -= f * dy
-        az -= f * dz
-        if laminar == eq.LAM_MULLER:
-            lv = mu * mj * lap * (rc - r) * iri * irj   # kn.lap_visc
-            ax -= lv * du
-            ay -= lv * dv
-            az -= lv * dw_
-        elif laminar == eq.LAM_MORRIS:
-            lv = mj * eq.morris_coef(mu, dwr, r2, h, rhoi, rho[j])
-            ax += lv * du
-            ay += lv * dv
-            az += lv * dw_
+        ax += mj * sx
+        ay += mj * sy
+        az += mj * sz
     acc[i, 0] = ax
     acc[i, 1] = ay
     acc[i, 2] = az
-    if record:
-        near_n[i] = c - nbr_off[i]
 
 
 @njit(**BODY)
@@ -263,48 +285,28 @@ def density_rate_pair(t, vdotx, fluid_j, delta, dc, hyd, rhoi, rhoj, dz, r2, eta
 
 
 @njit(**BODY)
-def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, nbr_off, nbr,
-                    use_near, near_j, near_dwr, near_n):
-    """d rho_i/dt.  With ``use_near``, over the pairs that the last ``forces_at`` recorded
-    in ``near_*``: the positions have not moved since (``sph.integrators``), so the pairs
-    inside rc and their kernel gradients are those (on the CPU 2.5x faster than walking
-    the Verlet list again; the CUDA backend, bound by bytes rather than by arithmetic,
-    walks the list).  ``dc``, ``hyd``: see ``density_rate_constants``."""
+def density_rate_at(i, pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, nbr_off, nbr):
+    """d rho_i/dt over particle ``i``'s whole list: the gather form, the CUDA backend's
+    pass (the CPU evaluates each pair once, ``density_rate``).  ``dc``, ``hyd``: see
+    ``density_rate_constants``."""
     if kind[i] != FLUID:
         drho[i] = 0.0
         return
     rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
-    xi = pos[i, 0]
-    yi = pos[i, 1]
-    zi = pos[i, 2]
-    ui = vel[i, 0]
-    vi = vel[i, 1]
-    wi = vel[i, 2]
+    xi, yi, zi, ui, vi, wi = position_velocity(i, pos, vel)
     rhoi = rho[i]
     dcont = 0.0
     ddiff = 0.0
-    if use_near:
-        for k in range(nbr_off[i], nbr_off[i] + near_n[i]):
-            j = near_j[k]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            vdotx = (ui - vel[j, 0]) * dx + (vi - vel[j, 1]) * dy + (wi - vel[j, 2]) * dz
-            c, d = density_rate_pair(m[j] * inv_rho[j] * near_dwr[k], vdotx, kind[j] == FLUID, delta, dc, hyd,
-                                     rhoi, rho[j], dz, dx * dx + dy * dy + dz * dz, eta2)
-            dcont += c
-            ddiff += d
-    else:
-        for k in range(nbr_off[i], nbr_off[i + 1]):
-            j = nbr[k]
-            ok, dx, dy, dz, r2, r, dwr = gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk)
-            if not ok:
-                continue
-            vdotx = (ui - vel[j, 0]) * dx + (vi - vel[j, 1]) * dy + (wi - vel[j, 2]) * dz
-            c, d = density_rate_pair(m[j] * inv_rho[j] * dwr, vdotx, kind[j] == FLUID, delta, dc, hyd, rhoi,
-                                     rho[j], dz, r2, eta2)
-            dcont += c
-            ddiff += d
+    for k in range(nbr_off[i], nbr_off[i + 1]):
+        j = nbr[k]
+        ok, dx, dy, dz, r2, r, dwr = gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk)
+        if not ok:
+            continue
+        _, _, _, vdotx = relative_velocity(ui, vi, wi, vel, j, dx, dy, dz)
+        c, d = density_rate_pair(m[j] * inv_rho[j] * dwr, vdotx, kind[j] == FLUID, delta, dc, hyd, rhoi,
+                                 rho[j], dz, r2, eta2)
+        dcont += c
+        ddiff += d
     drho[i] = rhoi * dcont + ddiff
 
 
@@ -390,30 +392,157 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
                          nbr_off, nbr)
 
 
+@njit(**BODY)
+def zero_rows(buf, ch, base):
+    """Clear chunk ``ch``'s rows of ``buf`` (``HalfPairs``)."""
+    for r in range(base[ch], base[ch + 1]):
+        for col in range(buf.shape[1]):
+            buf[r, col] = 0.0
+
+
+@njit(**BODY)
+def rows_sum(buf, col, i, lo, base):
+    """Column ``col`` of particle ``i``'s rows summed in chunk order (``HalfPairs``)."""
+    s = 0.0
+    for ch in range(lo.shape[0]):
+        o = i - lo[ch]
+        if 0 <= o < base[ch + 1] - base[ch]:
+            s += buf[base[ch] + o, col]
+    return s
+
+
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def forces(pos, vel, rho, inv_rho, p, m, kind, acc,
-           gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-           active, nbr_off, nbr, record, near_j, near_dwr, near_n):
-    """Acceleration of fluid and buffer particles (gravity, pressure gradient,
-    artificial and laminar viscosity) -- one pass over the neighbours, which with
-    ``record`` also notes the pairs inside rc in ``near_*`` (``near_lists``).
-    ``inv_rho = 1/rho`` is precomputed so that the pair loop multiplies."""
+def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha,
+                  c0, moving, hoff, hnbr, bounds, lo, base, buf, record, near_j, near_dwr, near_n):
+    """``forces`` over the half lists: chunk ``ch`` of the moving particles adds each
+    pair's force to i in registers and to j in its own rows of ``buf``; then every
+    moving particle's rows are summed in chunk order."""
+    rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
     _, _, _, _, _, lap, avc = forces_constants(kid, rc, dim, alpha, c0)
-    for ii in prange(active.shape[0]):
-        forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg,
-                  laminar, mu, alpha, nbr_off, nbr, record, near_j, near_dwr, near_n)
+    for ch in prange(bounds.shape[0] - 1):
+        shift = base[ch] - lo[ch]          # row of particle j in this chunk's rows: shift + j
+        zero_rows(buf, ch, base)
+        for ii in range(bounds[ch], bounds[ch + 1]):
+            i = moving[ii]
+            xi, yi, zi, ui, vi, wi = position_velocity(i, pos, vel)
+            rhoi = rho[i]
+            iri = inv_rho[i]
+            pi = p[i]
+            pi_r2 = pi * iri * iri
+            mi = m[i]
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            c = hoff[ii]
+            for k in range(hoff[ii], hoff[ii + 1]):
+                j = hnbr[k]
+                ok, dx, dy, dz, r2, r, dwr = gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk)
+                if not ok:
+                    continue
+                if record:
+                    near_j[c] = j
+                    near_dwr[c] = dwr
+                    c += 1
+                du, dv, dw_, vdotx = relative_velocity(ui, vi, wi, vel, j, dx, dy, dz)
+                sx, sy, sz = force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi, p[j],
+                                        inv_rho[j], rho[j], rc, h, eta2, lap, avc, pg, laminar, mu, alpha)
+                mj = m[j]
+                ax += mj * sx
+                ay += mj * sy
+                az += mj * sz
+                if kind[j] != BOUNDARY:
+                    rj = shift + j
+                    buf[rj, 0] -= mi * sx
+                    buf[rj, 1] -= mi * sy
+                    buf[rj, 2] -= mi * sz
+            ri = shift + i
+            buf[ri, 0] += ax
+            buf[ri, 1] += ay
+            buf[ri, 2] += az
+            if record:
+                near_n[ii] = c - hoff[ii]
+    for ii in prange(moving.shape[0]):
+        i = moving[ii]
+        acc[i, 0] = gx + rows_sum(buf, 0, i, lo, base)
+        acc[i, 1] = gy + rows_sum(buf, 1, i, lo, base)
+        acc[i, 2] = gz + rows_sum(buf, 2, i, lo, base)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0,
-                 active, nbr_off, nbr, use_near, near_j, near_dwr, near_n):
-    """d rho/dt of fluid particles: continuity ``rho_i sum_j V_j v_ij . grad W``
-    plus delta-SPH density diffusion over fluid neighbours (``eq.delta_term``); with
-    ``use_near`` over the pairs the last ``forces`` recorded (positions unchanged since)."""
-    _, _, _, _, dc, hyd = density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
-    for ii in prange(active.shape[0]):
-        density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, nbr_off,
-                        nbr, use_near, near_j, near_dwr, near_n)
+def _density_rate_pairs(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0,
+                        moving, hoff, bounds, lo, base, dbuf, near_j, near_dwr, near_n):
+    """``density_rate`` over the pairs inside rc that ``_forces_pairs`` recorded, each
+    once: continuity and diffusion go to i (if fluid) and to j (if fluid), the latter
+    through chunk rows as in ``_forces_pairs``.  A buffer particle i has no density
+    rate of its own but adds to its fluid neighbours'."""
+    _, eta2, _, _, dc, hyd = density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
+    for ch in prange(bounds.shape[0] - 1):
+        shift = base[ch] - lo[ch]          # row of particle j in this chunk's rows: shift + j
+        zero_rows(dbuf, ch, base)
+        for ii in range(bounds[ch], bounds[ch + 1]):
+            i = moving[ii]
+            fluid_i = kind[i] == FLUID
+            xi, yi, zi, ui, vi, wi = position_velocity(i, pos, vel)
+            rhoi = rho[i]
+            vol_i = m[i] * inv_rho[i]
+            dcont = 0.0
+            ddiff = 0.0
+            for k in range(hoff[ii], hoff[ii] + near_n[ii]):
+                j = near_j[k]
+                dx = xi - pos[j, 0]
+                dy = yi - pos[j, 1]
+                dz = zi - pos[j, 2]
+                _, _, _, vdotx = relative_velocity(ui, vi, wi, vel, j, dx, dy, dz)
+                r2 = dx * dx + dy * dy + dz * dz
+                fluid_j = kind[j] == FLUID
+                dwr = near_dwr[k]
+                if fluid_i:
+                    cc, d = density_rate_pair(m[j] * inv_rho[j] * dwr, vdotx, fluid_j, delta, dc, hyd, rhoi,
+                                              rho[j], dz, r2, eta2)
+                    dcont += cc
+                    ddiff += d
+                if fluid_j:
+                    # v_ji . x_ji = v_ij . x_ij; z_j - z_i = -dz
+                    cc, d = density_rate_pair(vol_i * dwr, vdotx, fluid_i, delta, dc, hyd, rho[j], rhoi, -dz,
+                                              r2, eta2)
+                    rj = shift + j
+                    dbuf[rj, 0] += cc
+                    dbuf[rj, 1] += d
+            ri = shift + i
+            dbuf[ri, 0] += dcont
+            dbuf[ri, 1] += ddiff
+    for ii in prange(moving.shape[0]):
+        i = moving[ii]
+        if kind[i] != FLUID:
+            drho[i] = 0.0
+            continue
+        drho[i] = rho[i] * rows_sum(dbuf, 0, i, lo, base) + rows_sum(dbuf, 1, i, lo, base)
+
+
+def forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
+           active, pairs):
+    """Acceleration of fluid and buffer particles (``active``: gravity, pressure
+    gradient, artificial and laminar viscosity) in one pass over the half lists
+    ``pairs`` (``force_pairs``), which with ``pairs.record`` also notes the pairs
+    inside rc for ``density_rate``.  ``inv_rho = 1/rho`` is precomputed so that the
+    pair loop multiplies."""
+    hp = pairs
+    _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
+                  active, hp.off, hp.nbr, hp.bounds, hp.lo, hp.base, hp.buf, hp.record, hp.near_j, hp.near_dwr,
+                  hp.near_n)
+
+
+def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, fluid, moving, pairs):
+    """d rho/dt of fluid particles: continuity ``rho_i sum_j V_j v_ij . grad W`` plus
+    delta-SPH density diffusion over fluid neighbours (``eq.delta_term``), over the
+    pairs that the last ``forces`` recorded (the positions have not moved since:
+    ``sph.integrators``), each pair once."""
+    hp = pairs
+    if not hp.record:
+        raise ValueError("density_rate needs the pairs recorded by forces: build them with force_pairs(..., "
+                         "record=True)")
+    _density_rate_pairs(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, moving,
+                        hp.off, hp.bounds, hp.lo, hp.base, hp.dbuf, hp.near_j, hp.near_dwr, hp.near_n)
 
 
 @njit(cache=True, _nrt=False)
@@ -503,13 +632,101 @@ build_lists = nb.build_lists
 max_displacement = nb.max_displacement
 
 
-def near_lists(n_entries, n):
-    """Buffers for the pairs inside rc that ``forces`` records and ``density_rate``
-    walks: ``(j, (dW/dr)/r, count per particle)``, in the segments of the Verlet
-    lists (``n_entries`` long).  At least one element each, so that the arrays keep
-    their contiguous type when nothing is recorded (``near_lists(0, 0)``)."""
-    return (np.empty(max(n_entries, 1), dtype=np.int32), np.empty(max(n_entries, 1), dtype=np.float64),
-            np.zeros(max(n, 1), dtype=np.int64))
+#: chunks of the one-pass-per-pair loops (``force_pairs``).  A fixed number, not the
+#: thread count, so the sums -- and the run -- are the same on any number of threads;
+#: 16 keeps 2-16 threads busy while the chunks' scatter rows overlap by little.
+PAIR_CHUNKS = 16
+
+
+@njit(cache=True, parallel=True, _nrt=False)
+def _count_half(kind, off, nbr, moving, cnt):
+    for ii in prange(moving.shape[0]):
+        i = moving[ii]
+        c = 0
+        for k in range(off[i], off[i + 1]):
+            j = nbr[k]
+            if kind[j] == BOUNDARY or j > i:
+                c += 1
+        cnt[ii] = c
+
+
+@njit(cache=True, parallel=True, _nrt=False)
+def _fill_half(kind, off, nbr, moving, hoff, hnbr):
+    for ii in prange(moving.shape[0]):
+        i = moving[ii]
+        c = hoff[ii]
+        for k in range(off[i], off[i + 1]):
+            j = nbr[k]
+            if kind[j] == BOUNDARY or j > i:
+                hnbr[c] = j
+                c += 1
+
+
+@njit(cache=True, _nrt=False)
+def _chunk_rows(kind, moving, hoff, hnbr, bounds, lo, base):
+    """Row range of each chunk: from its first particle to the last moving particle
+    its pairs write to (cell-sorted, so a short range past the chunk's own)."""
+    base[0] = 0
+    for ch in range(bounds.shape[0] - 1):
+        if bounds[ch] == bounds[ch + 1]:
+            lo[ch] = 0
+            base[ch + 1] = base[ch]
+            continue
+        first = moving[bounds[ch]]
+        last = moving[bounds[ch + 1] - 1]
+        for k in range(hoff[bounds[ch]], hoff[bounds[ch + 1]]):
+            j = hnbr[k]
+            if kind[j] != BOUNDARY and j > last:
+                last = j
+        lo[ch] = first
+        base[ch + 1] = base[ch] + last - first + 1
+
+
+class HalfPairs:
+    """Each moving pair once: the pass for particle i walks the entries of its Verlet
+    list with j > i among moving particles, and every fixed wall particle (walls get no
+    force).  ``off`` (CSR over ``moving``), ``nbr``; the moving particles are cut into
+    ``PAIR_CHUNKS`` runs of about equal entries (``bounds``), and chunk ``ch`` adds
+    what its pairs give to j into its own rows ``base[ch]:base[ch+1]`` of ``buf``
+    (force) and ``dbuf`` (density rate), row ``base[ch] + j - lo[ch]``.  No two
+    chunks write one row, so the loops need no atomics, and the rows are summed in
+    chunk order: the result does not depend on the thread count.  With ``record``,
+    ``forces`` notes the pairs inside rc and their kernel gradients in ``near_*``
+    (``near_n`` per moving particle) for ``density_rate``."""
+
+    __slots__ = ("off", "nbr", "bounds", "lo", "base", "buf", "dbuf", "record", "near_j", "near_dwr", "near_n")
+
+    def __init__(self, kind, off, nbr, moving, record, chunks=PAIR_CHUNKS):
+        nm = moving.shape[0]
+        cnt = np.empty(nm, dtype=np.int64)
+        _count_half(kind, off, nbr, moving, cnt)
+        self.off = np.zeros(nm + 1, dtype=np.int64)
+        np.cumsum(cnt, out=self.off[1:])
+        total = int(self.off[-1])
+        self.nbr = np.empty(max(total, 1), dtype=np.int32)
+        _fill_half(kind, off, nbr, moving, self.off, self.nbr)
+        # equal entries per chunk: a particle's work is its entry count
+        targets = np.arange(chunks + 1) * (total / chunks)
+        self.bounds = np.minimum(np.searchsorted(self.off, targets, side="left"), nm).astype(np.int64)
+        self.bounds[0], self.bounds[-1] = 0, nm
+        self.lo = np.zeros(chunks, dtype=np.int64)
+        self.base = np.zeros(chunks + 1, dtype=np.int64)
+        _chunk_rows(kind, moving, self.off, self.nbr, self.bounds, self.lo, self.base)
+        rows = max(int(self.base[-1]), 1)
+        self.buf = np.empty((rows, 3), dtype=np.float64)
+        self.record = bool(record)
+        self.dbuf = np.empty((rows if record else 1, 2), dtype=np.float64)
+        self.near_j = np.empty(max(total, 1) if record else 1, dtype=np.int32)
+        self.near_dwr = np.empty(max(total, 1) if record else 1, dtype=np.float64)
+        self.near_n = np.zeros(max(nm, 1) if record else 1, dtype=np.int64)
+
+
+def force_pairs(kind, off, nbr, moving, record):
+    """The pairs ``forces`` and ``density_rate`` walk, from the Verlet lists
+    (``build_lists``) of the moving particles ``moving``: each pair once
+    (``HalfPairs``).  ``record``: the force pass notes the pairs inside rc for the
+    density-rate pass (continuity schemes)."""
+    return HalfPairs(kind, off, nbr, moving, record)
 
 
 def active_sets(kind, off):

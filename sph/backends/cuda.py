@@ -13,9 +13,11 @@ Precision: float64 throughout, like the CPU backend.  An H100/H200 runs fp64
 at half its fp32 rate, and the step is bound by gathering neighbour data
 rather than by arithmetic (docs/benchmarks.md, "SPH on the GPU"), so fp64
 costs about the 2x in bytes, not more -- and it keeps the CUDA results
-equal to the CPU's to rounding: with the same sort, the same lists and the
-same sums in the same order, the backends differ only where the compilers
-fuse multiply-adds or (CPU fast-math) reassociate.
+equal to the CPU's to rounding: with the same sort and the same lists, the
+backends add the same terms, and differ only in their order (the CPU's force
+and density-rate passes take each pair once and add the partner's share from
+its chunk rows, ``cpu.HalfPairs``), where the compilers fuse multiply-adds and
+where the CPU's fast-math reassociates.
 
 Data stay on the device (``DeviceState``); ``download`` copies them back when
 ``Simulation.particles`` is read (output times).  Per step three small copies
@@ -28,7 +30,8 @@ the device.
 
 Determinism: the cell sort counts with atomics, scatters with atomics and then
 sorts each cell's particles by their old index -- which is exactly the CPU's
-stable counting sort.  Every loop gathers into its own particle; the
+stable counting sort.  Every loop gathers into its own particle (one thread per
+particle; the CPU's pairwise form would need atomics here, whose order varies); the
 reductions are max/min (order-free).  Runs are bitwise reproducible on a given
 GPU and build.
 
@@ -52,10 +55,6 @@ from sph.backends import cpu
 from sph.particles import FIELDS, Particles
 
 NAME = "cuda"
-#: the force pass does not record the pairs inside rc: on a GPU the pair passes are
-#: bound by bytes, and recording them (12 bytes written and read again per pair) would
-#: cost more than the continuity pass's second walk of the list (4 bytes per entry)
-RECORD_NEAR = False
 #: the particle state lives in device memory; ``Simulation.particles`` is a copy
 RESIDENT = True
 
@@ -183,20 +182,19 @@ def wall_pressure_k(pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, eos_i
 
 @cuda.jit
 def forces_k(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu, alpha,
-             active, nbr_off, nbr, record, near_j, near_dwr, near_n):
+             active, nbr_off, nbr):
     ii = cuda.grid(1)
     if ii < active.shape[0]:
         forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg,
-                  laminar, mu, alpha, nbr_off, nbr, record, near_j, near_dwr, near_n)
+                  laminar, mu, alpha, nbr_off, nbr)
 
 
 @cuda.jit
-def density_rate_k(pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, active, nbr_off, nbr,
-                   use_near, near_j, near_dwr, near_n):
+def density_rate_k(pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, active, nbr_off, nbr):
     ii = cuda.grid(1)
     if ii < active.shape[0]:
         density_rate_at(active[ii], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd, nbr_off,
-                        nbr, use_near, near_j, near_dwr, near_n)
+                        nbr)
 
 
 @cuda.jit
@@ -361,7 +359,8 @@ def count_pairs_k(pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach,
 def fill_pairs_k(pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, off, nbr):
     i = cuda.grid(1)
     if i < pos.shape[0]:
-        fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, off, nbr)
+        fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, off[i], off[i + 1] - off[i],
+                      nbr)
 
 
 @cuda.jit
@@ -663,23 +662,29 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
 
 
 def forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-           active, nbr_off, nbr, record, near_j, near_dwr, near_n):
+           active, pairs):
+    """``cpu.forces`` in gather form: ``pairs`` are the Verlet lists (``force_pairs``)."""
+    nbr_off, nbr = pairs
     _, _, _, _, _, lap, avc = cpu.forces_constants(kid, rc, dim, alpha, c0)
     _launch(forces_k, active.shape[0], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc,
-            pg, laminar, mu, alpha, active, nbr_off, nbr, record, near_j, near_dwr, near_n)
+            pg, laminar, mu, alpha, active, nbr_off, nbr)
 
 
-def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, active, nbr_off, nbr,
-                 use_near, near_j, near_dwr, near_n):
+def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, fluid, moving, pairs):
+    """``cpu.density_rate`` in gather form, walking each fluid particle's list again:
+    on a GPU the pair passes are bound by bytes, and recording the pairs inside rc
+    (12 bytes written and read again per pair) would cost more than a second walk of
+    the list (4 bytes per entry)."""
+    nbr_off, nbr = pairs
     _, _, _, _, dc, hyd = cpu.density_rate_constants(kid, rc, dim, delta, rho0, c0, gz)
-    _launch(density_rate_k, active.shape[0], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd,
-            active, nbr_off, nbr, use_near, near_j, near_dwr, near_n)
+    _launch(density_rate_k, fluid.shape[0], pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, delta, dc, hyd,
+            fluid, nbr_off, nbr)
 
 
-def near_lists(n_entries, n):
-    """``cpu.near_lists`` in device memory."""
-    return (cuda.device_array(max(n_entries, 1), dtype=np.int32), cuda.device_array(max(n_entries, 1),
-            dtype=np.float64), _zeros(max(n, 1), np.int64))
+def force_pairs(kind, off, nbr, moving, record):
+    """The pairs the force and density-rate kernels walk: each particle's whole Verlet
+    list (gather form, one GPU thread per particle; ``record`` is the CPU's matter)."""
+    return off, nbr
 
 
 def extrema(vel, acc, kind):
@@ -732,14 +737,13 @@ def signatures():
     f8, i8, b1 = t.float64, t.int64, t.boolean
     A, P, K, I, N = t.float64[::1], t.float64[:, ::1], t.int8[::1], t.int64[::1], t.int32[::1]
     lists = (I, I, N)   # active, nbr_off, nbr
-    near = (N, A, I)    # near_j, near_dwr, near_n
     grid = (I, A, f8, i8, i8, i8, i8)   # cell_start, lo, inv_cell, nx, ny, nz, reach
     return {
         "summation_density_k": [(P, A, K, A, A, i8, f8, f8, f8, f8, f8, i8, f8) + lists],
         "eos_k": [(A, K, A, i8, f8, f8, f8)],
         "wall_pressure_k": [(P, A, A, K, f8, f8, f8, i8, i8, f8, f8, f8, i8, f8, f8) + lists],
-        "forces_k": [(P, P, A, A, A, A, K, P, f8, f8, f8, i8, f8, i8, f8, f8, i8, i8, f8, f8) + lists + (b1,) + near],
-        "density_rate_k": [(P, P, A, A, A, K, A, i8, f8, i8, f8, f8, f8) + lists + (b1,) + near],
+        "forces_k": [(P, P, A, A, A, A, K, P, f8, f8, f8, i8, f8, i8, f8, f8, i8, i8, f8, f8) + lists],
+        "density_rate_k": [(P, P, A, A, A, K, A, i8, f8, i8, f8, f8, f8) + lists],
         "extrema_k": [(P, P, K, A)],
         "first_bad_k": [(P, P, A, P, K, f8, f8, b1, I)],
         "kick_k": [(P, P, K, f8)],
