@@ -57,7 +57,8 @@ PYSPH_SETTINGS = (
 MINEFLOOD_SETTINGS = (
     "mineflood dam break (column a x 2a x a, a = 0.146 m, no obstacle): kick-drift-kick leap-frog = "
     "1 force evaluation per step; stable: Wendland C2, rc = 3 dx (~113 neighbours), continuity + "
-    "delta-SPH pass over the pairs the force pass recorded + force pass, cfl 0.4, 3 wall layers; paper: spiky, "
+    "delta-SPH pass over the pairs the force pass recorded + force pass, both taking each moving pair once, "
+    "cfl 0.4, 3 wall layers; paper: spiky, "
     "rc = 2 dx (~33 neighbours), summation density pass + force pass (2 neighbour passes/step), "
     "cfl 0.1, 2 wall layers")
 
