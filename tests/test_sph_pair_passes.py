@@ -125,3 +125,18 @@ def test_density_rate_without_recorded_pairs_is_refused():
     with pytest.raises(ValueError, match="record=True"):
         cpu.density_rate(pa.pos, pa.vel, pa.rho, 1.0 / pa.rho, pa.m, pa.kind, pa.drho, -9.81, s.kernel, sim.rc,
                          sim.dim, s.delta, sim.rho0, sim.c0, sim._fluid, sim._moving, hp)
+
+
+def test_a_kind_changed_in_place_does_not_reach_outside_the_chunk_rows():
+    # kinds must change through Simulation.particles (or invalidate()); changed in place
+    # after a list build, the pairwise passes keep to the kinds their rows were laid out
+    # for, instead of sending a former wall's share to a row no chunk owns
+    sim = moving_state("stable", 3, steps=5)
+    pa = sim.state
+    before = pa.acc.copy()
+    walls = np.nonzero(pa.kind == BOUNDARY)[0]
+    pa.kind[walls[: walls.size // 2]] = BUFFER        # in place: the lists are not rebuilt
+    sim.evaluate()
+    sim.density_rate()
+    assert np.array_equal(pa.acc[sim._moving], before[sim._moving])
+    assert np.all(np.isfinite(pa.drho))

@@ -525,10 +525,11 @@ def forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg
     gradient, artificial and laminar viscosity) in one pass over the half lists
     ``pairs`` (``force_pairs``), which with ``pairs.record`` also notes the pairs
     inside rc for ``density_rate``.  ``inv_rho = 1/rho`` is precomputed so that the
-    pair loop multiplies."""
+    pair loop multiplies.  ``active`` is the set ``pairs`` was built for, which it
+    keeps (``HalfPairs.moving``)."""
     hp = pairs
-    _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-                  active, hp.off, hp.nbr, hp.bounds, hp.lo, hp.base, hp.buf, hp.record, hp.near_j, hp.near_dwr,
+    _forces_pairs(pos, vel, rho, inv_rho, p, m, hp.kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
+                  hp.moving, hp.off, hp.nbr, hp.bounds, hp.lo, hp.base, hp.buf, hp.record, hp.near_j, hp.near_dwr,
                   hp.near_n)
 
 
@@ -536,12 +537,13 @@ def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta,
     """d rho/dt of fluid particles: continuity ``rho_i sum_j V_j v_ij . grad W`` plus
     delta-SPH density diffusion over fluid neighbours (``eq.delta_term``), over the
     pairs that the last ``forces`` recorded (the positions have not moved since:
-    ``sph.integrators``), each pair once."""
+    ``sph.integrators``), each pair once.  ``fluid`` and ``moving`` are the sets
+    ``pairs`` was built for (``HalfPairs`` keeps the moving set and the kinds)."""
     hp = pairs
     if not hp.record:
         raise ValueError("density_rate needs the pairs recorded by forces: build them with force_pairs(..., "
                          "record=True)")
-    _density_rate_pairs(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, moving,
+    _density_rate_pairs(pos, vel, rho, inv_rho, m, hp.kind, drho, gz, kid, rc, dim, delta, rho0, c0, hp.moving,
                         hp.off, hp.bounds, hp.lo, hp.base, hp.dbuf, hp.near_j, hp.near_dwr, hp.near_n)
 
 
@@ -694,9 +696,15 @@ class HalfPairs:
     ``forces`` notes the pairs inside rc and their kernel gradients in ``near_*``
     (``near_n`` per moving particle) for ``density_rate``."""
 
-    __slots__ = ("off", "nbr", "bounds", "lo", "base", "buf", "dbuf", "record", "near_j", "near_dwr", "near_n")
+    __slots__ = ("kind", "moving", "off", "nbr", "bounds", "lo", "base", "buf", "dbuf", "record", "near_j", "near_dwr",
+                 "near_n")
 
     def __init__(self, kind, off, nbr, moving, record, chunks=PAIR_CHUNKS):
+        # the passes read the kinds these rows were laid out for: a kind changed in place
+        # since (not through ``Simulation.particles`` or ``invalidate``) must not send a
+        # partner's share outside its chunk's rows
+        self.kind = kind.copy()
+        self.moving = moving
         nm = moving.shape[0]
         cnt = np.empty(nm, dtype=np.int64)
         _count_half(kind, off, nbr, moving, cnt)
