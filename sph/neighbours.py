@@ -363,8 +363,8 @@ def _compact_slab(which, cap, slab, moff, mnbr):
 
 
 def build_lists(pos, kind, radius, cells: CellList):
-    """Neighbour lists (CSR: ``off``, ``nbr``) within ``radius`` of cell-sorted
-    particles: every neighbour j != i for moving particles, only moving
+    """Neighbour lists (CSR: ``off``, ``nbr``) within ``radius`` of particles sorted by
+    ``cells`` at these very positions: every neighbour j != i for moving particles, only moving
     neighbours for fixed wall particles (kind 1), each list in ascending order.
     ``radius = rc + skin``: the lists stay valid until some particle has moved
     ``skin / 2``.

@@ -16,8 +16,9 @@ each compiled body fuses multiply-adds and (CPU fast-math) reassociates: a few
 ulp (~1e-16 relative) per operation.  Over the few steps
 run here that stays far below 1e-12 of each quantity's scale (dx for
 positions, c0 for velocities, rho0 for densities, rho0 dp/drho for pressures:
-``benchmarks/gpu_check.py``'s ``scales``); measured: at most 5e-15 (the
-report printed by ``python tests/test_sph_cuda_sim.py OUT_DIR``).  Any real
+``benchmarks/gpu_check.py``'s ``scales``); measured: at most 5e-15, and 4.3e-15 once the CPU took
+each pair once (the report printed by ``NUMBA_ENABLE_CUDASIM=1 python
+tests/test_sph_cuda_sim.py OUT_DIR``).  Any real
 defect (a missed or extra neighbour, a wrong sort, a kernel that skips
 particles) moves results by 1e-4 or more.
 """

@@ -140,3 +140,14 @@ def test_a_kind_changed_in_place_does_not_reach_outside_the_chunk_rows():
     sim.density_rate()
     assert np.array_equal(pa.acc[sim._moving], before[sim._moving])
     assert np.all(np.isfinite(pa.drho))
+
+
+def test_pairs_for_another_particle_set_are_refused():
+    # the chunk rows are laid out for the moving particles in ascending order; any other
+    # set would put a partner's share outside its chunk's rows
+    sim = moving_state("stable", 2, steps=1)
+    pa = sim.state
+    for wrong in (sim._moving[::-1].copy(), sim._moving[1:], sim._fluid if sim._fluid.size < sim._moving.size
+                  else np.concatenate((sim._moving, np.nonzero(pa.kind == BOUNDARY)[0][:1]))):
+        with pytest.raises(ValueError, match="ascending order"):
+            cpu.force_pairs(pa.kind, *sim._lists, wrong, True)

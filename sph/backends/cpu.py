@@ -19,11 +19,12 @@ Two loop forms:
 
 Both forms give results that do not depend on the thread count or schedule
 (the chunks are a fixed number, ``PAIR_CHUNKS``): runs are bitwise
-reproducible.  Each loop runs over an index array ``active`` of the particles
-it updates (fluid; fluid + buffer; walls that have moving neighbours): walls
-are most of the particles and sit together in memory, so looping over all
-particles would leave one thread idle (measured: 1.6x instead of 1.9x on
-2 threads).
+reproducible.  Each loop runs over an index array of the particles it updates
+(fluid; walls that have moving neighbours; for the pairwise passes, the moving
+particles -- fluid and buffer -- that ``HalfPairs`` was built for, which it
+keeps): walls are most of the particles and sit together in memory, so looping
+over all particles would leave one thread idle (measured: 1.6x instead of 1.9x
+on 2 threads).
 
 The per-particle and per-pair bodies (``*_at(i, ...)``, ``force_pair``,
 ``density_rate_pair``) are inlined here, and the CUDA backend
@@ -706,6 +707,12 @@ class HalfPairs:
         self.kind = kind.copy()
         self.moving = moving
         nm = moving.shape[0]
+        # the chunk rows are laid out for exactly these particles in ascending order: any
+        # other set would map a partner outside its chunk's rows
+        if nm and (np.any(np.diff(moving) <= 0) or np.any(kind[moving] == BOUNDARY)
+                   or nm != int(np.count_nonzero(kind != BOUNDARY))):
+            raise ValueError("force_pairs needs the moving particles (kind != BOUNDARY) in ascending order, "
+                             "as active_sets gives them")
         cnt = np.empty(nm, dtype=np.int64)
         _count_half(kind, off, nbr, moving, cnt)
         self.off = np.zeros(nm + 1, dtype=np.int64)
