@@ -242,28 +242,6 @@ def brute_force_lists(pos, rc):
 # ---------------------------------------------------------------------------
 # Verlet lists for the time loop
 @njit(cache=True, inline="always")
-def count_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach):
-    """Number of list entries of particle ``i`` (``build_lists``); shared with the CUDA backend."""
-    fixed = kind[i] == 1   # BOUNDARY: only moving neighbours matter
-    cx, cy, cz = cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], lo, inv_cell, nx, ny, nz)
-    x0 = max(cx - reach, 0)
-    x1 = min(cx + reach, nx - 1)
-    c = 0
-    for zz in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
-        for yy in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
-            base = nx * (yy + ny * zz)
-            for j in range(cell_start[base + x0], cell_start[base + x1 + 1]):
-                if j == i or (fixed and kind[j] == 1):
-                    continue
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                dz = pos[i, 2] - pos[j, 2]
-                if dx * dx + dy * dy + dz * dz < r2max:
-                    c += 1
-    return c
-
-
-@njit(cache=True, inline="always")
 def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, k0, cap, nbr):
     """Writes the list of particle ``i`` into ``nbr`` from ``k0`` on, at most ``cap``
     entries, and returns its length (the entries past ``cap`` are counted, not
@@ -287,6 +265,14 @@ def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, rea
                         nbr[k0 + c] = j
                     c += 1
     return c
+
+
+@njit(cache=True, inline="always")
+def count_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach):
+    """Number of list entries of particle ``i`` (``build_lists``): ``fill_pairs_at``
+    with room for none (``cell_start`` stands in for the list it never writes);
+    shared with the CUDA backend."""
+    return fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, reach, 0, 0, cell_start)
 
 
 @njit(cache=True, parallel=True, _nrt=False)
