@@ -19,10 +19,10 @@ Models:
               as its roadway, water entering through an emitter at the inrush end and
               leaving through free outlets.
 
-Each is run with the scene's Manning n (0.030) and with n matched to what the full-3D
-SPH's roadways show (``sph_manning``: SPH at this spacing resists the flow more than
-rock does), so that the coupling's own error shows apart from the two models' roadway
-friction.
+Each is run with the scene's Manning n (0.030; the SPH walls are rock of that n, docs/sph.md)
+and with n matched to what the full-3D SPH's roadways show (``sph_manning``: the rough-wall
+law resists a stream one or two particles deep less than Manning's formula), so that the
+coupling's own error shows apart from the two models' roadway friction.
 
 Measured at each outflow stub's end (where the hybrid's patch hands over): the
 discharge split (share of the outflow, mean over the last AVG_S seconds), the arrival
@@ -274,7 +274,8 @@ def _save(out, path):
 def sph_manning(mine, node, points, full):
     """The Manning n that gives the full-3D SPH's depth for its discharge at each probe
     (uniform flow assumed there: the probes sit on straight stretches), the median over
-    the probes on downhill roadways: the roadway resistance SPH has at this spacing."""
+    the probes on downhill roadways: the roadway resistance SPH has at this spacing, with
+    its walls of the mine's n."""
     from floodnet.geometry import face_area_radius
     idx = mine.node_index()
     vals = []

@@ -102,15 +102,16 @@ class ClosureEntry:
 #: bumped whenever what a patch measures changes for the same geometry and settings (its
 #: physics, time step or particle sampling), so that a cache never hands back a
 #: measurement of older code: 2 = the stable scheme at cfl 0.4 with roadway-aligned walls;
-#: 3 = entries carry their outflow fraction
-MEASUREMENT_VERSION = 3
+#: 3 = entries carry their outflow fraction; 4 = rock walls with the roadways' Manning n
+MEASUREMENT_VERSION = 4
 
 
 def piece_key(piece, dx: float, scheme: str) -> dict:
     """What a measurement depends on, apart from the conditions."""
     return {"stubs": [{"roadway": s.roadway, "role": s.role, "direction": [round(c, 6) for c in s.direction],
                        "slope": round(s.slope, 6), "length": round(s.length, 4), "floor_offset": round(s.floor_offset, 4),
-                       "width": s.width, "wall_height": s.wall_height, "arched": s.arched} for s in piece.stubs],
+                       "width": s.width, "wall_height": s.wall_height, "arched": s.arched,
+                       "manning_n": s.manning_n} for s in piece.stubs],
             "inflow_at": piece.inflow_at, "dx": dx, "scheme": scheme, "version": MEASUREMENT_VERSION}
 
 
@@ -199,9 +200,7 @@ def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stab
     names = [s.roadway for s in pc.outflow_stubs]
     w0 = _time.perf_counter()
     t, prev, hist = 0.0, None, []
-    totals = {r: 0.0 for r in names}
     steady = False
-    probe_sum, node_sum, vol_sum, n_avg = None, 0.0, 0.0, 0
     q_real = lay.emitter.discharge
     while t < MAX_RUN_S - 1e-9:
         t = min(t + WINDOW_S, MAX_RUN_S)

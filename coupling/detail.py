@@ -288,9 +288,11 @@ def build_simulation(lay: Layout, scheme, backend: str = "cpu"):
                                 fluid_vel=tuple(lay.emitter.speed * lay.emitter.n),
                                 allow_empty=len(lay.start_fluid) == 0)
     pad = 2 * lay.dx
+    # rock walls: the roadways' Manning n sets the shear they exert (sph.walls), not the
+    # scheme's artificial viscosity, which at dx 0.25 m acted as n = 0.05-0.08 on a slope
     return Simulation(parts, scheme, Domain(lay.lo - pad, lay.hi + pad), 3, lay.dx, u_max=lay.u_max,
                       rho0=RHO0, gravity=(0.0, 0.0, -G), emitters=[lay.emitter], absorbers=lay.absorbers,
-                      backend=backend)
+                      backend=backend, wall_manning_n=lay.piece.wall_manning_n)
 
 
 # ----------------------------------------------------------------------- probes

@@ -322,7 +322,9 @@ def format_summary(s: dict) -> str:
              f"{s['emitter']['speed_m_s']:.2g} m/s",
              f"  run         {s['settings']['duration_s']:g} s simulated, dx {s['settings']['dx_m']:g} m, "
              f"{s['settings']['scheme']} scheme, {s['steps']} steps, {s['water_particles_end']} water + "
-             f"{s['wall_particles']} wall particles at the end, wall time {s['wall_s']:.0f} s"]
+             f"{s['wall_particles']} wall particles at the end, wall time {s['wall_s']:.0f} s",
+             f"  walls       rock, Manning n {sum(st['manning_n'] for st in p['stubs']) / len(p['stubs']):.3f} "
+             f"(the roadways'; rough-wall friction law, docs/sph.md)"]
     for k, st in enumerate(p["stubs"]):
         d = s["probes"].get(f"depth_{st['roadway']}_m", float("nan"))
         q = s["probes"].get(f"discharge_{st['roadway']}_m3_s", float("nan"))

@@ -48,6 +48,7 @@ class Stub:
     wall_height: float          # m, height of the vertical walls
     arched: bool                # a semicircular roof of radius width/2 above the walls
     section: str                # the mine's section, in words
+    manning_n: float = 0.0      # s m^-1/3, the roadway's roughness (its walls' in SPH)
 
     @property
     def start(self) -> tuple:
@@ -83,6 +84,12 @@ class Piece:
     def outflow_stubs(self) -> list:
         return [s for s in self.stubs if s.role == "outflow"]
 
+    @property
+    def wall_manning_n(self) -> float:
+        """The roughness of the piece's walls in SPH: the mean of its roadways' Manning n
+        (one value for the piece; the mine's roadways at a node rarely differ)."""
+        return sum(s.manning_n for s in self.stubs) / len(self.stubs)
+
     def describe(self) -> dict:
         return {"mine": self.mine, "node": self.node, "kind": self.kind, "origin_m": list(self.origin),
                 "inflow_m3_s": self.inflow_m3s, "inflow_at": self.inflow_at, "inflow_source": self.inflow_source,
@@ -90,7 +97,8 @@ class Piece:
                 "stubs": [{"roadway": s.roadway, "far_node": s.far_node, "role": s.role,
                            "direction": list(s.direction), "slope": s.slope, "length_m": s.length,
                            "floor_offset_m": s.floor_offset, "width_m": s.width, "wall_height_m": s.wall_height,
-                           "arched": s.arched, "section": s.section} for s in self.stubs]}
+                           "arched": s.arched, "section": s.section, "manning_n": s.manning_n}
+                          for s in self.stubs]}
 
 
 def equivalent_section(section) -> tuple[float, float, bool, str | None]:
@@ -235,7 +243,8 @@ def build_piece(mine: Mine, node_id: str, rate: float | None = None, stub_length
                           direction=((far.x - node.x) / plan, (far.y - node.y) / plan),
                           slope=(z_far - z_here) / plan, length=_stub_length(rid, width, plan, stub_lengths),
                           floor_offset=z_here - node.z, width=width, wall_height=wall, arched=arched,
-                          section=f"{r.section.shape} {r.section.width:g} x {r.section.height:g} m"))
+                          section=f"{r.section.shape} {r.section.width:g} x {r.section.height:g} m",
+                          manning_n=r.manning_n))
     at = "stub" if up_id is not None else ("dead end" if len(stubs) == 1 else "roof")
     if not any(s.role == "outflow" for s in stubs):
         notes.append("no roadway leads the water away: the piece fills")

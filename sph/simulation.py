@@ -10,6 +10,7 @@ import numpy as np
 
 from sph import backends
 from sph import integrators
+from sph import walls
 from sph.neighbours import CellList, Grid
 from sph.particles import FLUID, Particles
 from sph.schemes import CONTINUITY, Scheme
@@ -43,6 +44,24 @@ class Domain:
             raise ValueError(f"domain bounds must be finite, got {self.lo}, {self.hi}")
 
 
+#: no roadway is rougher (Manning n of unlined, irregular rock: up to ~0.05-0.08)
+MAX_MANNING_N = 0.2
+
+
+def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int):
+    """``(n, wall_av, wall_f)`` the force pass takes: without a roughness the artificial
+    viscosity acts at walls (``wall_av``) and there is no friction law (``wall_f = 0``);
+    with one, ``wall_f = C_f dx^d / L_w`` (``sph.walls``, "Wall friction")."""
+    if manning_n is None:
+        return None, True, 0.0
+    n = float(manning_n) if isinstance(manning_n, (int, float)) and not isinstance(manning_n, bool) else None
+    if n is None or not math.isfinite(n) or not 0.0 <= n <= MAX_MANNING_N:
+        raise ValueError(f"wall_manning_n must be a Manning n in [0, {MAX_MANNING_N}] s/m^(1/3) (rock: 0.02-0.05), "
+                         f"got {manning_n!r}")
+    cf = walls.skin_friction(n, 0.5 * dx)
+    return n, False, cf * dx ** dim / (walls.wall_contact_length(scheme.kernel, scheme.rc_over_dx, dim) * dx)
+
+
 def _positive(name, v, allow_none=False):
     if v is None and allow_none:
         return None
@@ -69,6 +88,10 @@ class Simulation:
     dt_max : optional upper limit of the time step (s)
     backend : ``"cpu"`` or ``"cuda"`` (``sph.backends``; ``"cuda"`` raises ``ValueError`` without a GPU)
     emitters, absorbers : open boundaries (``sph.open_boundaries``)
+    wall_manning_n : roughness of the walls (Manning n, s m^-1/3): the fluid feels the
+        rough-wall friction law of ``sph.walls`` there and the artificial viscosity
+        does not act with wall particles.  None (the default): no friction law; the
+        scheme's artificial viscosity acts with wall particles as with fluid ones.
 
     The backend computes on ``state`` (for ``"cpu"`` the ``Particles`` themselves; for
     ``"cuda"`` device arrays); ``particles`` is the host copy, brought up to date when
@@ -80,7 +103,8 @@ class Simulation:
                  u_max: float, rho0: float = 1000.0, gravity=(0.0, 0.0, -9.81),
                  dt_max: float | None = None, c0: float | None = None, backend: str = "cpu",
                  integrator: str = "leapfrog", emitters=(), absorbers=(), skin: float = 0.15,
-                 threads: int | None = None, parallel_min: int = 20000):
+                 threads: int | None = None, parallel_min: int = 20000,
+                 wall_manning_n: float | None = None):
         if dim not in (2, 3):
             raise ValueError(f"dim must be 2 or 3, got {dim!r}")
         scheme.validate()
@@ -98,6 +122,7 @@ class Simulation:
         self.c0 = _positive("c0", c0) if c0 is not None else scheme.c0_factor * self.u_max
         self.rc = scheme.rc_over_dx * self.dx
         self.h = 0.5 * self.rc
+        self.wall_manning_n, self.wall_av, self.wall_f = wall_friction(wall_manning_n, scheme, self.dx, dim)
         if not (math.isfinite(skin) and 0.0 <= skin <= 1.0):
             raise ValueError(f"skin must be in [0, 1] (a fraction of rc), got {skin}")
         self.skin = skin * self.rc
@@ -217,7 +242,7 @@ class Simulation:
                          s.kernel, self.rc, self.dim, s.eos, self.rho0, self.c0, self._walls, off, nbr)
         be.forces(pa.pos, pa.vel, pa.rho, be.reciprocal(pa.rho), pa.p, pa.m, pa.kind, pa.acc, g[0], g[1], g[2],
                   s.kernel, self.rc, self.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha,
-                  self.c0, self._moving, self._pairs)
+                  self.c0, self.wall_av, self.wall_f, self._moving, self._pairs)
         self._evaluated = True
         self._stale = be.RESIDENT
 

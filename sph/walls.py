@@ -24,6 +24,24 @@ them:
 The wall density used in the momentum equation comes from the inverse
 equation of state, ``rho_w = rho(P_w)`` (Adami et al. 2012).  A wall particle
 without fluid neighbours gets ``P_w = 0``, ``rho_w = rho0``.
+
+Wall friction.  By default the scheme's artificial viscosity acts between fluid
+and wall particles as between fluid particles; at a wall (velocity 0) it is a
+shear stress of numerical origin, proportional to ``alpha c0 h``.  Walls of a
+stated roughness (``Simulation(wall_manning_n=n)``: rock, with the network's
+Manning n) take no artificial viscosity; instead the fluid near them feels the
+shear stress of a fully rough wall, ``tau_w = rho C_f |u_t| u_t``:
+
+* ``C_f = (kappa / ln(30 y_ref / k_s))^2`` (the rough-wall log law evaluated at
+  the first fluid row, ``y_ref = dx/2``), ``k_s = (21.1 n)^6`` m (Strickler's
+  ``n = k_s^(1/6) / 21.1``), ``kappa = 0.41``;
+* ``u_t``: the particle's velocity less its component along the wall normal,
+  ``n_i = -sum_j grad W_ij / |sum_j grad W_ij|`` over its wall neighbours;
+* distributed by the kernel: ``a_i = -(C_f V_w / L_w) (sum_j W_ij) |u_t| u_t``
+  with ``V_w = dx^d`` and ``L_w`` the sum over the fluid rows above a flat wall
+  lattice of ``sum_j V_w W_ij`` times ``dx`` (``wall_contact_length``), so that
+  the fluid above a flat wall receives ``tau_w`` per unit area in all.  A film one
+  row deep receives 93-94 % of it (the first row's share of ``L_w``).
 """
 from __future__ import annotations
 
@@ -50,6 +68,49 @@ def wall_weight(mode, kid, r, rc, dim):
     if mode == ADAMI:
         return kernel_w(kid, r, rc, dim)
     return rc - r
+
+
+KARMAN = 0.41
+#: ln(30 y / k_s) is not taken below this: the first fluid row then lies inside the
+#: roughness elements, where the log law does not hold (C_f <= (kappa / 2)^2 = 0.042)
+LOG_MIN = 2.0
+
+
+def strickler_roughness(manning_n: float) -> float:
+    """Equivalent sand roughness k_s (m) of a Manning n (s m^-1/3): Strickler's
+    ``n = k_s^(1/6) / 21.1`` (SI units).  n = 0.03 (rock) gives 0.064 m, 0.010
+    (glass, planed timber) 8.8e-5 m."""
+    return (21.1 * manning_n) ** 6
+
+
+def skin_friction(manning_n: float, y_ref: float) -> float:
+    """Skin-friction coefficient ``C_f = tau_w / (rho u^2)`` of a fully rough wall of
+    Manning n, for the velocity at ``y_ref`` (m) from it: the rough-wall log law
+    ``u / u* = ln(30 y / k_s) / kappa``.  0 for n = 0 (a frictionless wall)."""
+    if manning_n == 0.0:
+        return 0.0
+    ln = max(math.log(30.0 * y_ref / strickler_roughness(manning_n)), LOG_MIN)
+    return (KARMAN / ln) ** 2
+
+
+def wall_contact_length(kid: int, rc_over_dx: float, dim: int) -> float:
+    """``L_w / dx``: the sum over the fluid rows at heights (k + 1/2) dx above a flat
+    wall lattice (rows at -(l + 1/2) dx, ``layers`` deep, the spacing dx = 1) of each
+    row's kernel sum over the wall, ``sum_j dx^d W_ij``.  Wendland C2 at rc = 3 dx:
+    0.273 (2D), 0.267 (3D)."""
+    import numpy as np
+    rc = float(rc_over_dx)
+    nl = layers(rc, 1.0)
+    reach = int(math.ceil(rc))
+    t = np.arange(-reach, reach + 1, dtype=float)
+    plane = np.stack(np.meshgrid(t, t), -1).reshape(-1, 2) if dim == 3 else t.reshape(-1, 1)
+    total = 0.0
+    for k in range(nl):
+        for l in range(nl):
+            dz = (k + 0.5) + (l + 0.5)
+            for r in np.sqrt((plane ** 2).sum(axis=1) + dz * dz):
+                total += kernel_w(kid, float(r), rc, dim)
+    return total
 
 
 def wall_id(name) -> int:

@@ -45,9 +45,9 @@ def _cases():
     from sph.open_boundaries import Absorber
     from sph.particles import BUFFER
 
-    def dam(name):
+    def dam(name, wall_manning_n=None):
         def make():
-            return db.setup(schemes.get(name), dim=2, dx=0.01, width=0.03)
+            return db.setup(schemes.get(name), dim=2, dx=0.01, width=0.03, wall_manning_n=wall_manning_n)
         return make
 
     def tank_3d():
@@ -82,7 +82,8 @@ def _cases():
         out.set_downstream(0.06, 0.3)
         return Simulation(parts, s, Domain((-0.3, 0, -0.2), (1.3, 0, 0.6)), 2, dx, u_max=2.0, absorbers=[out])
 
-    return {"stable_2d": dam("stable"), "paper_2d": dam("paper"), "paper_3d": tank_3d,
+    return {"stable_2d": dam("stable"), "rough_walls_2d": dam("stable", 0.03), "paper_2d": dam("paper"),
+            "paper_3d": tank_3d,
             "open_boundaries_2d": inflow, "level_outlet_2d": level_outlet}
 
 
@@ -179,7 +180,7 @@ def report(tmp_path_factory):
     return r
 
 
-CASES = ("stable_2d", "paper_2d", "paper_3d", "open_boundaries_2d", "level_outlet_2d")
+CASES = ("stable_2d", "rough_walls_2d", "paper_2d", "paper_3d", "open_boundaries_2d", "level_outlet_2d")
 
 
 @pytest.mark.parametrize("case", CASES)

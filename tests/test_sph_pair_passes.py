@@ -24,10 +24,10 @@ TOL = 1e-12
 
 @njit
 def gather_forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu,
-                  alpha, active, off, nbr):
+                  alpha, wall_av, wall_f, active, off, nbr):
     for ii in range(active.shape[0]):
         cpu.forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg,
-                      laminar, mu, alpha, off, nbr)
+                      laminar, mu, alpha, wall_av, wall_f, off, nbr)
 
 
 @njit
@@ -37,7 +37,7 @@ def gather_density_rate(pos, vel, rho, inv_rho, m, kind, drho, kid, rc, dim, del
                             off, nbr)
 
 
-def moving_state(name, dim, buffer_share=0.0, steps=30):
+def moving_state(name, dim, buffer_share=0.0, steps=30, wall_manning_n=None):
     """A dam break some steps in (the column moving, pressures uneven), unequal masses,
     and optionally some fluid particles turned into buffer particles (they move and feel
     forces, have no density rate of their own, but count in their neighbours')."""
@@ -45,7 +45,8 @@ def moving_state(name, dim, buffer_share=0.0, steps=30):
         s = dataclasses.replace(schemes.stable(), laminar=eq.LAM_MORRIS, mu=0.05)
     else:
         s = schemes.get(name)        # paper: mean pressure gradient, Mueller laminar term
-    sim = db.setup(s, dim=dim, dx=0.146 / (10 if dim == 3 else 20), width=0.146)
+    # wall_manning_n: rough walls, the friction law instead of the walls' artificial viscosity
+    sim = db.setup(s, dim=dim, dx=0.146 / (10 if dim == 3 else 20), width=0.146, wall_manning_n=wall_manning_n)
     for _ in range(steps):
         sim.step()
     pa = sim.particles
@@ -66,7 +67,8 @@ def pair_and_gather(sim):
     acc = np.zeros_like(pa.acc)
     _, _, _, _, _, lap, avc = cpu.forces_constants(s.kernel, sim.rc, sim.dim, s.alpha, sim.c0)
     gather_forces(pa.pos, pa.vel, pa.rho, inv, pa.p, pa.m, pa.kind, acc, g[0], g[1], g[2], s.kernel, sim.rc,
-                  sim.dim, lap, avc, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim._moving, off, nbr)
+                  sim.dim, lap, avc, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim.wall_av, sim.wall_f,
+                  sim._moving, off, nbr)
     out = {"acc": (pa.acc[sim._moving].copy(), acc[sim._moving])}
     if sim.continuity:
         sim.density_rate()
@@ -79,10 +81,12 @@ def pair_and_gather(sim):
     return out
 
 
-@pytest.mark.parametrize("name,dim,buffer_share", [("stable", 3, 0.0), ("stable", 2, 0.2), ("paper", 3, 0.0),
-                                                    ("paper", 2, 0.2), ("stable+morris", 3, 0.0)])
-def test_each_pair_once_gives_the_per_particle_sums(name, dim, buffer_share):
-    sim = moving_state(name, dim, buffer_share)
+@pytest.mark.parametrize("name,dim,buffer_share,n", [("stable", 3, 0.0, None), ("stable", 2, 0.2, None),
+                                                      ("paper", 3, 0.0, None), ("paper", 2, 0.2, None),
+                                                      ("stable+morris", 3, 0.0, None), ("stable", 3, 0.2, 0.03),
+                                                      ("stable", 2, 0.0, 0.03)])
+def test_each_pair_once_gives_the_per_particle_sums(name, dim, buffer_share, n):
+    sim = moving_state(name, dim, buffer_share, wall_manning_n=n)
     assert sim._pairs.off[-1] < 0.75 * (sim._lists[0][sim._moving + 1] - sim._lists[0][sim._moving]).sum()
     for field, (pair, gather) in pair_and_gather(sim).items():
         scale = np.abs(gather).max()
@@ -112,7 +116,8 @@ def test_chunking_does_not_change_the_result_beyond_rounding():
         assert hp.bounds[0] == 0 and hp.bounds[-1] == sim._moving.size and np.all(np.diff(hp.bounds) >= 0)
         acc = np.zeros_like(pa.acc)
         cpu.forces(pa.pos, pa.vel, pa.rho, 1.0 / pa.rho, pa.p, pa.m, pa.kind, acc, g[0], g[1], g[2], s.kernel,
-                   sim.rc, sim.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim.c0, sim._moving, hp)
+                   sim.rc, sim.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim.c0, sim.wall_av, sim.wall_f,
+                   sim._moving, hp)
         res.append(acc[sim._moving])
     for a in res[1:]:
         assert np.abs(a - res[0]).max() <= TOL * np.abs(res[0]).max()

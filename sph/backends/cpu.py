@@ -235,11 +235,40 @@ def force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi,
 
 
 @njit(**BODY)
+def wall_pair(wall_av, wall_f, alpha, kid, r, rc, sk, dwr, dx, dy, dz):
+    """What a wall neighbour j gives fluid particle i: ``(alpha of the pair, W_ij,
+    grad_i W_ij)``; the artificial viscosity only with ``wall_av``, the kernel sums of
+    the friction law (``wall_shear``) only with ``wall_f`` > 0."""
+    a = alpha if wall_av else 0.0
+    if wall_f > 0.0:
+        return a, kn.w_s(kid, r, rc, sk), dwr * dx, dwr * dy, dwr * dz
+    return a, 0.0, 0.0, 0.0, 0.0
+
+
+@njit(**BODY)
+def wall_shear(wsum, nx, ny, nz, u, v, w, wall_f):
+    """Acceleration of a fluid particle from the rough-wall friction law
+    (``sph.walls``, "Wall friction"): ``-wall_f (sum_j W_ij) |u_t| u_t``, ``u_t`` the
+    velocity less its component along ``(nx, ny, nz) = sum_j grad W_ij`` over the wall
+    neighbours (the wall normal up to sign and length).  ``wall_f = C_f dx^d / L_w``."""
+    g2 = nx * nx + ny * ny + nz * nz
+    if wsum <= 0.0 or g2 <= 0.0:
+        return 0.0, 0.0, 0.0
+    un = (u * nx + v * ny + w * nz) / g2
+    tx = u - un * nx
+    ty = v - un * ny
+    tz = w - un * nz
+    k = -wall_f * wsum * math.sqrt(tx * tx + ty * ty + tz * tz)
+    return k * tx, k * ty, k * tz
+
+
+@njit(**BODY)
 def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu,
-              alpha, nbr_off, nbr):
+              alpha, wall_av, wall_f, nbr_off, nbr):
     """Acceleration of particle ``i`` summed over its whole list: the gather form, the
     CUDA backend's force pass (one GPU thread per particle).  The CPU evaluates each
-    pair once instead (``forces``)."""
+    pair once instead (``forces``).  ``wall_av``: artificial viscosity acts with wall
+    particles too; ``wall_f`` > 0: the rough-wall friction law (``wall_shear``)."""
     rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
     ki = kind[i]
     if ki != FLUID and ki != BUFFER:
@@ -255,18 +284,34 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
     ax = gx
     ay = gy
     az = gz
+    wsum = 0.0
+    nx = 0.0
+    ny = 0.0
+    nz = 0.0
     for k in range(nbr_off[i], nbr_off[i + 1]):
         j = nbr[k]
         ok, dx, dy, dz, r2, r, dwr = gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk)
         if not ok:
             continue
+        a_ij = alpha
+        if kind[j] == BOUNDARY:
+            a_ij, wj, gjx, gjy, gjz = wall_pair(wall_av, wall_f, alpha, kid, r, rc, sk, dwr, dx, dy, dz)
+            wsum += wj
+            nx += gjx
+            ny += gjy
+            nz += gjz
         du, dv, dw_, vdotx = relative_velocity(ui, vi, wi, vel, j, dx, dy, dz)
         sx, sy, sz = force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi, p[j],
-                                inv_rho[j], rho[j], rc, h, eta2, lap, avc, pg, laminar, mu, alpha)
+                                inv_rho[j], rho[j], rc, h, eta2, lap, avc, pg, laminar, mu, a_ij)
         mj = m[j]
         ax += mj * sx
         ay += mj * sy
         az += mj * sz
+    if wall_f > 0.0 and ki == FLUID:
+        fx, fy, fz = wall_shear(wsum, nx, ny, nz, ui, vi, wi, wall_f)
+        ax += fx
+        ay += fy
+        az += fz
     acc[i, 0] = ax
     acc[i, 1] = ay
     acc[i, 2] = az
@@ -414,7 +459,7 @@ def rows_sum(buf, col, i, lo, base):
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha,
-                  c0, moving, hoff, hnbr, bounds, lo, base, buf, record, near_j, near_dwr, near_n):
+                  c0, wall_av, wall_f, moving, hoff, hnbr, bounds, lo, base, buf, record, near_j, near_dwr, near_n):
     """``forces`` over the half lists: chunk ``ch`` of the moving particles adds each
     pair's force to i in registers and to j in its own rows of ``buf``; then every
     moving particle's rows are summed in chunk order."""
@@ -434,6 +479,10 @@ def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, 
             ax = 0.0
             ay = 0.0
             az = 0.0
+            wsum = 0.0
+            nx = 0.0
+            ny = 0.0
+            nz = 0.0
             c = hoff[ii]
             for k in range(hoff[ii], hoff[ii + 1]):
                 j = hnbr[k]
@@ -444,18 +493,31 @@ def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, 
                     near_j[c] = j
                     near_dwr[c] = dwr
                     c += 1
+                wall_j = kind[j] == BOUNDARY
+                a_ij = alpha
+                if wall_j:
+                    a_ij, wj, gjx, gjy, gjz = wall_pair(wall_av, wall_f, alpha, kid, r, rc, sk, dwr, dx, dy, dz)
+                    wsum += wj
+                    nx += gjx
+                    ny += gjy
+                    nz += gjz
                 du, dv, dw_, vdotx = relative_velocity(ui, vi, wi, vel, j, dx, dy, dz)
                 sx, sy, sz = force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi, p[j],
-                                        inv_rho[j], rho[j], rc, h, eta2, lap, avc, pg, laminar, mu, alpha)
+                                        inv_rho[j], rho[j], rc, h, eta2, lap, avc, pg, laminar, mu, a_ij)
                 mj = m[j]
                 ax += mj * sx
                 ay += mj * sy
                 az += mj * sz
-                if kind[j] != BOUNDARY:
+                if not wall_j:
                     rj = shift + j
                     buf[rj, 0] -= mi * sx
                     buf[rj, 1] -= mi * sy
                     buf[rj, 2] -= mi * sz
+            if wall_f > 0.0 and kind[i] == FLUID:
+                fx, fy, fz = wall_shear(wsum, nx, ny, nz, ui, vi, wi, wall_f)
+                ax += fx
+                ay += fy
+                az += fz
             ri = shift + i
             buf[ri, 0] += ax
             buf[ri, 1] += ay
@@ -521,16 +583,16 @@ def _density_rate_pairs(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim,
 
 
 def forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-           active, pairs):
+           wall_av, wall_f, active, pairs):
     """Acceleration of fluid and buffer particles (``active``: gravity, pressure
-    gradient, artificial and laminar viscosity) in one pass over the half lists
-    ``pairs`` (``force_pairs``), which with ``pairs.record`` also notes the pairs
-    inside rc for ``density_rate``.  ``inv_rho = 1/rho`` is precomputed so that the
-    pair loop multiplies.  ``active`` is the set ``pairs`` was built for, which it
-    keeps (``HalfPairs.moving``)."""
+    gradient, artificial and laminar viscosity, wall friction) in one pass over the
+    half lists ``pairs`` (``force_pairs``), which with ``pairs.record`` also notes the
+    pairs inside rc for ``density_rate``.  ``inv_rho = 1/rho`` is precomputed so that
+    the pair loop multiplies.  ``active`` is the set ``pairs`` was built for, which it
+    keeps (``HalfPairs.moving``).  ``wall_av``, ``wall_f``: see ``forces_at``."""
     hp = pairs
     _forces_pairs(pos, vel, rho, inv_rho, p, m, hp.kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-                  hp.moving, hp.off, hp.nbr, hp.bounds, hp.lo, hp.base, hp.buf, hp.record, hp.near_j, hp.near_dwr,
+                  wall_av, wall_f, hp.moving, hp.off, hp.nbr, hp.bounds, hp.lo, hp.base, hp.buf, hp.record, hp.near_j, hp.near_dwr,
                   hp.near_n)
 
 

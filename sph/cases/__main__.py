@@ -43,6 +43,9 @@ def parser():
     p.add_argument("--snapshot-format", choices=("vtu", "npz"), default="vtu")
     p.add_argument("--arched", action="store_true", help="roadway pieces: arched roof")
     p.add_argument("--slope", type=float, default=0.02, help="roadway floor slope (fall per metre)")
+    p.add_argument("--wall-manning-n", type=float, default=None,
+                   help="rough walls of this Manning n (s/m^(1/3)) with the "
+                        "rough-wall friction law (docs/sph.md); default: the artificial viscosity acts at walls")
     return p
 
 
@@ -61,13 +64,13 @@ def run(args):
     if args.name == "hydrostatic":
         from sph.cases import hydrostatic as case
         dx = args.dx or args.depth / 20
-        sim = case.setup(scheme, dim=args.dim, dx=dx, depth=args.depth)
+        sim = case.setup(scheme, dim=args.dim, dx=dx, depth=args.depth, wall_manning_n=args.wall_manning_n)
         t_end = 2.0 if args.t_end is None else args.t_end
     elif args.name == "dam_break":
         from sph.cases import dam_break as case
         dx = args.dx or args.width / 20
         sim = case.setup(scheme, dim=args.dim, dx=dx, width=args.width, height=args.height,
-                         length=args.length, depth_y=args.tank_width)
+                         length=args.length, depth_y=args.tank_width, wall_manning_n=args.wall_manning_n)
         t_end = 3.0 / math.sqrt(2 * 9.81 / args.width) if args.t_end is None else args.t_end
         front = case.FrontLog(interval=t_end / 200)
         observers.append(front)
@@ -76,7 +79,8 @@ def run(args):
         piece = "straight" if args.name == "roadway" else args.name
         dx = args.dx or 0.05
         sim = case.setup(scheme, piece=piece, dim=args.dim if piece in ("straight", "dip") else 3, dx=dx,
-                         length=args.length or 4.0, slope=args.slope, arched=args.arched)
+                         length=args.length or 4.0, slope=args.slope, arched=args.arched,
+                         wall_manning_n=args.wall_manning_n)
         t_end = 2.0 if args.t_end is None else args.t_end
     sim.use_backend(args.backend)
     log = io.EnergyLog(interval=args.log_interval or t_end / 100)

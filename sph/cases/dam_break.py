@@ -20,7 +20,9 @@ G = 9.81
 
 
 def setup(scheme, dim=2, dx=None, width=0.146, height=None, length=None, depth_y=None, rho0=1000.0,
-          dt_max=None):
+          dt_max=None, wall_manning_n=None):
+    """The dam-break simulation; ``wall_manning_n``: rough tank walls (``sph.walls``),
+    None: the scheme's artificial viscosity acts at the walls."""
     height = 2.0 * width if height is None else height
     length = 4.0 * width if length is None else length
     dx = width / 20.0 if dx is None else dx
@@ -44,7 +46,7 @@ def setup(scheme, dim=2, dx=None, width=0.146, height=None, length=None, depth_y
     dom = Domain(np.array([-pad, -pad if dim == 3 else 0.0, -pad]),
                  np.array([length + pad, yw + pad if dim == 3 else 0.0, 4.0 * height]))
     sim = Simulation(parts, scheme, dom, dim, dx, u_max=u_max, rho0=rho0, gravity=(0, 0, -G),
-                     dt_max=dt_max)
+                     dt_max=dt_max, wall_manning_n=wall_manning_n)
     sim.case = {"width_m": width, "height_m": height, "length_m": length}
     return sim
 

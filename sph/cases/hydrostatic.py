@@ -12,7 +12,7 @@ from sph.simulation import Domain, Simulation
 G = 9.81
 
 
-def setup(scheme, dim=2, dx=0.01, depth=0.2, width=None, rho0=1000.0, dt_max=None):
+def setup(scheme, dim=2, dx=0.01, depth=0.2, width=None, rho0=1000.0, dt_max=None, wall_manning_n=None):
     width = 2.0 * depth if width is None else width
     if not (math.isfinite(depth) and depth > 0 and math.isfinite(width) and width > 0):
         raise ValueError(f"depth and width must be positive, got {depth}, {width}")
@@ -30,7 +30,7 @@ def setup(scheme, dim=2, dx=0.01, depth=0.2, width=None, rho0=1000.0, dt_max=Non
     pad = (nl + 1) * dx
     dom = Domain(lo - pad, np.array([width, yw, 1.5 * depth]) + pad)
     sim = Simulation(parts, scheme, dom, dim, dx, u_max=u_max, rho0=rho0, gravity=(0, 0, -G),
-                     dt_max=dt_max)
+                     dt_max=dt_max, wall_manning_n=wall_manning_n)
     sim.case = {"depth_m": depth, "width_m": width}
     return sim
 

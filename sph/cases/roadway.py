@@ -63,7 +63,8 @@ def _shape(piece, length, width, height, slope, arched):
 
 
 def setup(scheme, piece="straight", dim=3, dx=0.05, length=4.0, width=1.0, height=1.0, slope=0.02,
-          arched=False, inflow_speed=1.0, inflow_depth=None, rho0=1000.0, outlet_interval=0.1):
+          arched=False, inflow_speed=1.0, inflow_depth=None, rho0=1000.0, outlet_interval=0.1,
+          wall_manning_n=None):
     if piece not in PIECES:
         raise ValueError(f"unknown roadway piece {piece!r}; choose one of {', '.join(PIECES)}")
     if dim == 2 and piece not in ("straight", "dip"):
@@ -112,7 +113,7 @@ def setup(scheme, piece="straight", dim=3, dx=0.05, length=4.0, width=1.0, heigh
     if dim == 2:
         dom = Domain(np.array([lo[0] - pad, 0, lo[2] - pad]), np.array([hi[0] + pad, 0, hi[2] + pad]))
     sim = Simulation(parts, scheme, dom, dim, dx, u_max=u_max, rho0=rho0, gravity=(0, 0, -G),
-                     emitters=[em], absorbers=absorbers)
+                     emitters=[em], absorbers=absorbers, wall_manning_n=wall_manning_n)
     sim.case = {"piece": piece, "length_m": length, "width_m": width, "height_m": height, "slope": slope,
                 "arched": arched, "inflow_discharge_m3_s": em.discharge}
     return sim

@@ -1,0 +1,112 @@
+"""Rough walls (``Simulation(wall_manning_n=n)``, ``sph.walls``, "Wall friction"): the
+fluid above a flat wall receives the rough-wall log law's shear stress, along the wall
+only, and the artificial viscosity no longer acts with wall particles."""
+import math
+
+import numpy as np
+import pytest
+
+from sph import geometry as geo
+from sph import schemes, walls
+from sph.particles import BOUNDARY, FLUID
+from sph.simulation import Domain, Simulation
+
+RHO0 = 1000.0
+G = 9.81
+
+
+def slab_on_floor(dim, rows, vel, n, dx=0.1, cols=12):
+    """A slab ``rows`` deep and ``cols`` long (and wide in 3D) moving at ``vel`` over a
+    floor lattice that reaches a kernel support beyond it on every side."""
+    s = schemes.stable()
+    nl = geo.n_layers(s, dx)
+    lx = cols * dx
+    ly = cols * dx if dim == 3 else 0.0
+    fluid = geo.fluid_block((0, 0, 0), (lx, ly, rows * dx), dx, dim)
+    reach = nl * dx
+    t = np.arange(-reach + 0.5 * dx, lx + reach, dx)
+    ty = np.arange(-reach + 0.5 * dx, ly + reach, dx) if dim == 3 else np.array([0.0])
+    tz = -(np.arange(nl) + 0.5) * dx
+    X, Y, Z = np.meshgrid(t, ty, tz, indexing="ij")
+    floor = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+    u_max = 20.0       # c0 = 200 m/s: the slab's hydrostatic compression stays below 1.3e-4
+    parts = geo.build_particles(fluid, floor, s, dx, dim, RHO0, s.c0_factor * u_max, G, surface_z=rows * dx,
+                                fluid_vel=tuple(vel))
+    lo = np.array([-2 * reach, -2 * reach if dim == 3 else 0.0, -2 * reach])
+    hi = np.array([lx + 2 * reach, ly + 2 * reach if dim == 3 else 0.0, rows * dx + 2 * reach])
+    sim = Simulation(parts, s, Domain(lo, hi), dim, dx, u_max=u_max, wall_manning_n=n)
+    sim.evaluate()
+    return sim
+
+
+def tangential_force_per_area(sim, dim, cols, dx=0.1):
+    pa = sim.particles
+    fl = pa.kind == FLUID
+    f = (pa.m[fl, None] * (pa.acc[fl] - sim.gravity)).sum(axis=0)
+    return f / ((cols * dx) ** (dim - 1))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_deep_slab_receives_the_log_law_stress_along_the_wall(dim):
+    u, w = 1.5, 0.4                 # w: towards the surface; the stress acts on u only
+    n, cols, dx = 0.03, 12, 0.1
+    vel = (u, 0.0, w)
+    sim = slab_on_floor(dim, 5, vel, n, dx, cols)
+    fa = tangential_force_per_area(sim, dim, cols, dx)
+    tau = RHO0 * walls.skin_friction(n, 0.5 * dx) * u * u
+    # the particles' masses follow the hydrostatic density (up to 1.3e-4 above rho0), and L_w
+    # is the same lattice sum the slab's rows make: 1e-3 covers both
+    assert fa[0] == pytest.approx(-tau, rel=1e-3)
+    # pressure forces of a symmetric slab on a flat floor cancel along x; no artificial
+    # viscosity acts with the walls, so nothing but the stress remains
+    assert abs(fa[1]) < 1e-9 * tau
+
+
+def test_a_film_one_row_deep_receives_the_first_rows_share():
+    n, cols, dx = 0.03, 12, 0.1
+    film = tangential_force_per_area(slab_on_floor(3, 1, (1.0, 0.0, 0.0), n, dx, cols), 3, cols, dx)
+    deep = tangential_force_per_area(slab_on_floor(3, 4, (1.0, 0.0, 0.0), n, dx, cols), 3, cols, dx)
+    # the kernel spreads the stress over the rows within rc; the first row carries 93.9 %
+    # of L_w in 3D (Wendland C2, rc = 3 dx): a thin film is under-stressed by that much
+    assert film[0] / deep[0] == pytest.approx(0.939, abs=0.002)
+
+
+def test_the_friction_acts_against_the_tangential_direction_of_motion():
+    n, cols, dx = 0.03, 12, 0.1
+    vel = np.array([0.6, -0.8, 0.0])            # |u| = 1, diagonal along the floor
+    fa = tangential_force_per_area(slab_on_floor(3, 4, vel, n, dx, cols), 3, cols, dx)
+    tau = RHO0 * walls.skin_friction(n, 0.5 * dx)
+    assert fa[:2] == pytest.approx(-tau * vel[:2], rel=1e-3)
+
+
+def test_without_roughness_the_wall_viscosity_acts_and_with_n_zero_nothing_does():
+    cols, dx = 12, 0.1
+    vel = (1.0, 0.0, -0.2)                      # approaching the floor: artificial viscosity acts
+    none = tangential_force_per_area(slab_on_floor(2, 4, vel, None, dx, cols), 2, cols, dx)
+    zero = tangential_force_per_area(slab_on_floor(2, 4, vel, 0.0, dx, cols), 2, cols, dx)
+    tau = RHO0 * walls.skin_friction(0.03, 0.5 * dx)
+    assert none[0] < -1e-3 * tau                # wall viscosity drags along x
+    assert abs(zero[0]) < 1e-9 * tau            # frictionless wall: no drag at all
+
+
+def test_log_law_and_strickler_roughness():
+    # Strickler: n = k_s^(1/6) / 21.1; rock's n = 0.03 is k_s = 6.4 cm
+    assert walls.strickler_roughness(0.03) == pytest.approx(0.0643, rel=1e-3)
+    # C_f = (kappa / ln(30 y / k_s))^2; at y = 0.125 m: ln(58.3) = 4.07
+    assert walls.skin_friction(0.03, 0.125) == pytest.approx((0.41 / math.log(30 * 0.125 / 0.0643)) ** 2,
+                                                             rel=1e-3)
+    # inside the roughness the log law is cut off at ln = 2
+    assert walls.skin_friction(0.08, 0.05) == pytest.approx((0.41 / 2.0) ** 2)
+    assert walls.skin_friction(0.0, 0.1) == 0.0
+
+
+@pytest.mark.parametrize("bad", [-0.01, float("nan"), 0.5, "0.03", True])
+def test_a_roughness_outside_any_wall_is_refused(bad):
+    with pytest.raises(ValueError, match="wall_manning_n"):
+        slab_on_floor(2, 2, (1.0, 0.0, 0.0), bad)
+
+
+def test_wall_particles_stay_put_and_get_no_friction():
+    sim = slab_on_floor(2, 3, (1.0, 0.0, 0.0), 0.03)
+    pa = sim.particles
+    assert np.all(pa.acc[pa.kind == BOUNDARY] == 0.0)
