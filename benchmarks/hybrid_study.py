@@ -163,12 +163,15 @@ def run_network(mine, node, points, duration, dx):
 
 # ---------------------------------------------------------------------- hybrid
 def run_hybrid(mine, node, points, duration, dx_sph, interval, mode="online", cache=None, net_dx=5.0):
+    """The hybrid on ``mine``; the patch's SPH walls keep the scene's roughness
+    (``N_ROCK``, every scene's n) when ``mine`` carries the matched n, which is meant for
+    the network alone."""
     from floodnet.model import Scenario, Settings
     from coupling.hybrid import HybridModel
     w0 = time.perf_counter()
     h = HybridModel(mine, Scenario(duration=duration, report_interval=duration), Settings(dx=net_dx), [node],
                     dx=dx_sph,
-                    interval=interval, modes={node: mode}, closure_cache=cache)
+                    interval=interval, modes={node: mode}, closure_cache=cache, patch_wall_manning_n=N_ROCK)
     p = h.patches[0]
     by_road = {i.roadway: i for i in p.interfaces}
     end = stub_end_probes(p, [r for r, _ in points], h._scheme.rc_over_dx * dx_sph) if mode == "online" else None

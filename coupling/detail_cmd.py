@@ -315,6 +315,14 @@ def probe_labels(lay, row):
     return out
 
 
+def _walls_line(stubs) -> str:
+    ns = [st["manning_n"] for st in stubs]
+    if any(n is None for n in ns):
+        return "  walls       no roughness given: the scheme's artificial viscosity acts at the walls"
+    return (f"  walls       rock, Manning n {sum(ns) / len(ns):.3f} (the roadways'; rough-wall friction law, "
+            f"docs/sph.md)")
+
+
 def format_summary(s: dict) -> str:
     p = s["piece"]
     lines = [f"{p['mine']}: piece around {p['node']} ({p['kind']}), {len(p['stubs'])} roadway stub(s)",
@@ -323,8 +331,7 @@ def format_summary(s: dict) -> str:
              f"  run         {s['settings']['duration_s']:g} s simulated, dx {s['settings']['dx_m']:g} m, "
              f"{s['settings']['scheme']} scheme, {s['steps']} steps, {s['water_particles_end']} water + "
              f"{s['wall_particles']} wall particles at the end, wall time {s['wall_s']:.0f} s",
-             f"  walls       rock, Manning n {sum(st['manning_n'] for st in p['stubs']) / len(p['stubs']):.3f} "
-             f"(the roadways'; rough-wall friction law, docs/sph.md)"]
+             _walls_line(p["stubs"])]
     for k, st in enumerate(p["stubs"]):
         d = s["probes"].get(f"depth_{st['roadway']}_m", float("nan"))
         q = s["probes"].get(f"discharge_{st['roadway']}_m3_s", float("nan"))

@@ -37,6 +37,8 @@ measurements.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import time as _time
 from dataclasses import dataclass, field
@@ -182,13 +184,16 @@ class HybridModel:
                  patch_nodes=(), *, dx: float = PATCH_DX_M, scheme: str = "stable", backend: str = "cpu",
                  interval: float = COUPLING_INTERVAL_S, budget_s: float | None = None,
                  on_failure: str = "stop", modes: dict | None = None, closure_cache=None,
-                 steady_handoff: bool = True, record_frames: bool = False):
+                 steady_handoff: bool = True, record_frames: bool = False,
+                 patch_wall_manning_n: float | None = None):
         """``patch_nodes``: where the patches go; ``modes``: node -> "online" (default) or
         "closure"; ``budget_s``: wall seconds of SPH each patch may spend (online: it
         closes when they are spent; closure: no new measurement after);
         ``closure_cache``: a folder for closure measurements (None: no cache);
         ``steady_handoff``: an online patch that becomes quasi-steady goes on as a junction
-        table measured from its own state (False: it runs on until its budget is spent)."""
+        table measured from its own state (False: it runs on until its budget is spent);
+        ``patch_wall_manning_n``: the roughness of every patch's SPH walls instead of its
+        roadways' Manning n (a study that changes the network's n alone)."""
         self.steady_handoff = steady_handoff
         self.record_frames = record_frames
         from mines.pieces import build_piece
@@ -226,6 +231,8 @@ class HybridModel:
         pieces = []
         for nid in nodes:
             pc = build_piece(_with_inrushes(mine, inrushes), nid, rate=q_design)
+            if patch_wall_manning_n is not None:
+                pc.stubs = [dataclasses.replace(st, manning_n=float(patch_wall_manning_n)) for st in pc.stubs]
             left = [r.id for r in mine.roadways if nid in (r.from_node, r.to_node)
                     and r.id not in {st.roadway for st in pc.stubs}]
             if left:

@@ -48,7 +48,7 @@ class Stub:
     wall_height: float          # m, height of the vertical walls
     arched: bool                # a semicircular roof of radius width/2 above the walls
     section: str                # the mine's section, in words
-    manning_n: float = 0.0      # s m^-1/3, the roadway's roughness (its walls' in SPH)
+    manning_n: float | None = None  # s m^-1/3, the roadway's roughness (its walls' in SPH)
 
     @property
     def start(self) -> tuple:
@@ -85,9 +85,12 @@ class Piece:
         return [s for s in self.stubs if s.role == "outflow"]
 
     @property
-    def wall_manning_n(self) -> float:
+    def wall_manning_n(self) -> float | None:
         """The roughness of the piece's walls in SPH: the mean of its roadways' Manning n
-        (one value for the piece; the mine's roadways at a node rarely differ)."""
+        (one value for the piece; the mine's roadways at a node rarely differ); None
+        when a stub has none (then the scheme's artificial viscosity acts at the walls)."""
+        if any(s.manning_n is None for s in self.stubs):
+            return None
         return sum(s.manning_n for s in self.stubs) / len(self.stubs)
 
     def describe(self) -> dict:

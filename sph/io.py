@@ -89,7 +89,7 @@ def read_npz(path):
 def write_run_json(path, sim, extra=None):
     d = {"fluid": sim.particles.n_fluid, "boundary": sim.particles.n_boundary, "steps": sim.steps,
          "wall_s": sim.wall_s, "t_s": sim.t, "dim": sim.dim, "dx_m": sim.dx, "scheme": sim.scheme.name,
-         "c0_m_s": sim.c0, "rc_m": sim.rc,
+         "c0_m_s": sim.c0, "rc_m": sim.rc, "wall_manning_n": sim.wall_manning_n,
          "particle_steps_per_s": (sim.particles.n * sim.steps / sim.wall_s) if sim.wall_s > 0 else None}
     if extra:
         d.update(extra)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from dataclasses import dataclass
 
@@ -44,8 +45,9 @@ class Domain:
             raise ValueError(f"domain bounds must be finite, got {self.lo}, {self.hi}")
 
 
-#: no roadway is rougher (Manning n of unlined, irregular rock: up to ~0.05-0.08)
-MAX_MANNING_N = 0.2
+#: the mine format's bound (mines.validate: no roadway is rougher; a rubble-choked drift ~0.1).
+#: The friction law saturates far below it (sph.walls.LOG_MIN).
+MAX_MANNING_N = 1.0
 
 
 def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int):
@@ -54,9 +56,11 @@ def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int):
     with one, ``wall_f = C_f dx^d / L_w`` (``sph.walls``, "Wall friction")."""
     if manning_n is None:
         return None, True, 0.0
-    n = float(manning_n) if isinstance(manning_n, (int, float)) and not isinstance(manning_n, bool) else None
+    n = float(manning_n) if isinstance(manning_n, numbers.Real) and not isinstance(manning_n, (bool, np.bool_)) \
+        else None
     if n is None or not math.isfinite(n) or not 0.0 <= n <= MAX_MANNING_N:
-        raise ValueError(f"wall_manning_n must be a Manning n in [0, {MAX_MANNING_N}] s/m^(1/3) (rock: 0.02-0.05), "
+        raise ValueError(f"wall_manning_n (the walls' roughness) must be a Manning n in [0, {MAX_MANNING_N:g}] "
+                         f"s/m^(1/3) (rock: 0.02-0.05), "
                          f"got {manning_n!r}")
     cf = walls.skin_friction(n, 0.5 * dx)
     return n, False, cf * dx ** dim / (walls.wall_contact_length(scheme.kernel, scheme.rc_over_dx, dim) * dx)

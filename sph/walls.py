@@ -41,7 +41,14 @@ shear stress of a fully rough wall, ``tau_w = rho C_f |u_t| u_t``:
   with ``V_w = dx^d`` and ``L_w`` the sum over the fluid rows above a flat wall
   lattice of ``sum_j V_w W_ij`` times ``dx`` (``wall_contact_length``), so that
   the fluid above a flat wall receives ``tau_w`` per unit area in all.  A film one
-  row deep receives 93-94 % of it (the first row's share of ``L_w``).
+  row deep receives 92.8 % (2D) or 93.9 % (3D) of it (the first row's share of ``L_w``).
+* ``C_f`` is capped at ``(kappa / LOG_MIN)^2 = 0.042``, where the first row lies within
+  the roughness (see ``LOG_MIN``).
+
+Without artificial viscosity at the walls the wall pressure alone stops fluid
+running into a wall: its normal damping, as well as its shear, is gone there.
+The study's jets against the far wall of a T ran stably (docs/hybrid.md), but
+that damping is not replaced.
 """
 from __future__ import annotations
 
@@ -72,7 +79,9 @@ def wall_weight(mode, kid, r, rc, dim):
 
 KARMAN = 0.41
 #: ln(30 y / k_s) is not taken below this: the first fluid row then lies inside the
-#: roughness elements, where the log law does not hold (C_f <= (kappa / 2)^2 = 0.042)
+#: roughness elements, where the log law does not hold (C_f <= (kappa / 2)^2 = 0.042).
+#: With y = dx/2 that is every n above 0.042 at dx = 0.25 m, above 0.032 at 0.05 m: rougher
+#: walls than that all exert the same stress.
 LOG_MIN = 2.0
 
 
@@ -89,7 +98,8 @@ def skin_friction(manning_n: float, y_ref: float) -> float:
     ``u / u* = ln(30 y / k_s) / kappa``.  0 for n = 0 (a frictionless wall)."""
     if manning_n == 0.0:
         return 0.0
-    ln = max(math.log(30.0 * y_ref / strickler_roughness(manning_n)), LOG_MIN)
+    # ln(30 y / k_s) in log space: k_s = (21.1 n)^6 underflows to 0 below n ~ 5e-56
+    ln = max(math.log(30.0 * y_ref) - 6.0 * math.log(21.1 * manning_n), LOG_MIN)
     return (KARMAN / ln) ** 2
 
 

@@ -454,3 +454,16 @@ def test_auto_places_the_inrush_patch_first_and_keeps_to_the_budget():
     ends = {(r.from_node, r.to_node) for r in m.roadways}
     names = [c.node for c in chosen]
     assert not any((a, b) in ends or (b, a) in ends for a in names for b in names if a != b)
+
+
+def test_a_patch_has_rock_walls_of_its_roadways_roughness_unless_told_otherwise():
+    # the patch's SPH walls exert the friction law with the roadways' Manning n (and no
+    # artificial viscosity); a study may set them apart from the network's n
+    from coupling.hybrid import HybridModel
+    mine = heading()
+    mine.roadways[0].manning_n = 0.025
+    own = HybridModel(mine, Scenario(duration=10.0), Settings(), ["IN"], dx=DX).patches[0].sim
+    assert own.wall_manning_n == pytest.approx(0.025) and not own.wall_av and own.wall_f > 0
+    told = HybridModel(mine, Scenario(duration=10.0), Settings(), ["IN"], dx=DX,
+                       patch_wall_manning_n=0.04).patches[0].sim
+    assert told.wall_manning_n == pytest.approx(0.04) and told.wall_f > own.wall_f

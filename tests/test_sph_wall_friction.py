@@ -100,7 +100,7 @@ def test_log_law_and_strickler_roughness():
     assert walls.skin_friction(0.0, 0.1) == 0.0
 
 
-@pytest.mark.parametrize("bad", [-0.01, float("nan"), 0.5, "0.03", True])
+@pytest.mark.parametrize("bad", [-0.01, float("nan"), 1.5, "0.03", True, float("inf")])
 def test_a_roughness_outside_any_wall_is_refused(bad):
     with pytest.raises(ValueError, match="wall_manning_n"):
         slab_on_floor(2, 2, (1.0, 0.0, 0.0), bad)
@@ -110,3 +110,14 @@ def test_wall_particles_stay_put_and_get_no_friction():
     sim = slab_on_floor(2, 3, (1.0, 0.0, 0.0), 0.03)
     pa = sim.particles
     assert np.all(pa.acc[pa.kind == BOUNDARY] == 0.0)
+
+
+def test_a_vanishing_roughness_is_a_smooth_wall_not_a_crash():
+    # k_s = (21.1 n)^6 underflows to 0 below n ~ 5e-56: the law is evaluated in log space
+    assert 0.0 < walls.skin_friction(1e-60, 0.1) < walls.skin_friction(1e-3, 0.1)
+    assert walls.skin_friction(5e-324, 0.1) > 0.0
+
+
+def test_numpy_numbers_are_accepted_as_roughness():
+    sim = slab_on_floor(2, 2, (1.0, 0.0, 0.0), np.float32(0.03))
+    assert sim.wall_manning_n == pytest.approx(0.03)
