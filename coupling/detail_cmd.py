@@ -315,12 +315,11 @@ def probe_labels(lay, row):
     return out
 
 
-def _walls_line(stubs) -> str:
-    ns = [st["manning_n"] for st in stubs]
-    if any(n is None for n in ns):
+def _walls_line(piece) -> str:
+    n = piece.get("wall_manning_n")
+    if n is None:
         return "  walls       no roughness given: the scheme's artificial viscosity acts at the walls"
-    return (f"  walls       rock, Manning n {sum(ns) / len(ns):.3f} (the roadways'; rough-wall friction law, "
-            f"docs/sph.md)")
+    return f"  walls       rock, Manning n {n:.3f} (the roadways'; rough-wall friction law, docs/sph.md)"
 
 
 def format_summary(s: dict) -> str:
@@ -331,7 +330,7 @@ def format_summary(s: dict) -> str:
              f"  run         {s['settings']['duration_s']:g} s simulated, dx {s['settings']['dx_m']:g} m, "
              f"{s['settings']['scheme']} scheme, {s['steps']} steps, {s['water_particles_end']} water + "
              f"{s['wall_particles']} wall particles at the end, wall time {s['wall_s']:.0f} s",
-             _walls_line(p["stubs"])]
+             _walls_line(p)]
     for k, st in enumerate(p["stubs"]):
         d = s["probes"].get(f"depth_{st['roadway']}_m", float("nan"))
         q = s["probes"].get(f"discharge_{st['roadway']}_m3_s", float("nan"))

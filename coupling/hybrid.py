@@ -37,11 +37,9 @@ measurements.
 """
 from __future__ import annotations
 
-import dataclasses
-
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -232,7 +230,7 @@ class HybridModel:
         for nid in nodes:
             pc = build_piece(_with_inrushes(mine, inrushes), nid, rate=q_design)
             if patch_wall_manning_n is not None:
-                pc.stubs = [dataclasses.replace(st, manning_n=float(patch_wall_manning_n)) for st in pc.stubs]
+                pc.stubs = [replace(st, manning_n=float(patch_wall_manning_n)) for st in pc.stubs]
             left = [r.id for r in mine.roadways if nid in (r.from_node, r.to_node)
                     and r.id not in {st.roadway for st in pc.stubs}]
             if left:

@@ -96,7 +96,7 @@ class Piece:
     def describe(self) -> dict:
         return {"mine": self.mine, "node": self.node, "kind": self.kind, "origin_m": list(self.origin),
                 "inflow_m3_s": self.inflow_m3s, "inflow_at": self.inflow_at, "inflow_source": self.inflow_source,
-                "notes": list(self.notes),
+                "notes": list(self.notes), "wall_manning_n": self.wall_manning_n,
                 "stubs": [{"roadway": s.roadway, "far_node": s.far_node, "role": s.role,
                            "direction": list(s.direction), "slope": s.slope, "length_m": s.length,
                            "floor_offset_m": s.floor_offset, "width_m": s.width, "wall_height_m": s.wall_height,

@@ -83,13 +83,15 @@ KARMAN = 0.41
 #: With y = dx/2 that is every n above 0.042 at dx = 0.25 m, above 0.032 at 0.05 m: rougher
 #: walls than that all exert the same stress.
 LOG_MIN = 2.0
+#: Strickler's constant (SI): n = k_s^(1/6) / STRICKLER
+STRICKLER = 21.1
 
 
 def strickler_roughness(manning_n: float) -> float:
     """Equivalent sand roughness k_s (m) of a Manning n (s m^-1/3): Strickler's
     ``n = k_s^(1/6) / 21.1`` (SI units).  n = 0.03 (rock) gives 0.064 m, 0.010
     (glass, planed timber) 8.8e-5 m."""
-    return (21.1 * manning_n) ** 6
+    return (STRICKLER * manning_n) ** 6
 
 
 def skin_friction(manning_n: float, y_ref: float) -> float:
@@ -99,7 +101,7 @@ def skin_friction(manning_n: float, y_ref: float) -> float:
     if manning_n == 0.0:
         return 0.0
     # ln(30 y / k_s) in log space: k_s = (21.1 n)^6 underflows to 0 below n ~ 5e-56
-    ln = max(math.log(30.0 * y_ref) - 6.0 * math.log(21.1 * manning_n), LOG_MIN)
+    ln = max(math.log(30.0 * y_ref) - 6.0 * math.log(STRICKLER * manning_n), LOG_MIN)
     return (KARMAN / ln) ** 2
 
 
