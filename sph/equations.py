@@ -53,7 +53,7 @@ LAM_NONE = 0
 LAM_MULLER = 1
 LAM_MORRIS = 2
 
-TAIT_GAMMA = 7.0
+TAIT_GAMMA = 7.0   # elastic_energy expands (1 + d)^(gamma - 1) for this value
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -82,12 +82,27 @@ def elastic_energy(eos_id, rho, rho0, c0, p_floor):
     (J/kg); with ``p_floor = 0`` (clipped EOS) an expanded particle stores none."""
     if p_floor >= 0.0 and rho < rho0:
         return 0.0
+    # in the compression d = rho/rho0 - 1 (~1e-3 in a weakly compressible run) both
+    # closed forms are differences of O(1) terms that cancel to O(d^2): evaluated as
+    # written they lose six digits, and rounding-level changes of the state moved a
+    # tank's elastic energy by 1e-5 of itself.  Written in d, nothing cancels.
+    d = (rho - rho0) / rho0
     if eos_id == LINEAR:
+        # log(1 + d) - d / (1 + d) = sum_{k>=2} (-1)^k (k - 1) d^k / k
         k = rho0 * c0 * c0
-        return k * (math.log(rho / rho0) + rho0 / rho - 1.0)
+        if abs(d) < 0.05:
+            s = 0.0
+            t = d * d
+            for n in range(2, 16):
+                s += (n - 1.0) / n * t
+                t *= -d
+            return k * s
+        return k * (math.log1p(d) - d / (1.0 + d))
     b = rho0 * c0 * c0 / TAIT_GAMMA
-    g = TAIT_GAMMA
-    return b * ((rho ** (g - 1.0) - rho0 ** (g - 1.0)) / ((g - 1.0) * rho0 ** g) + 1.0 / rho - 1.0 / rho0)
+    # gamma = 7: ((1 + d)^6 - 1) / 6 + 1 / (1 + d) - 1, the binomial expanded
+    d2 = d * d
+    f = d2 / (1.0 + d) + d2 * (2.5 + d * (10.0 / 3.0 + d * (2.5 + d * (1.0 + d / 6.0))))
+    return b * f / rho0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
