@@ -50,20 +50,29 @@ class Domain:
 MAX_MANNING_N = 1.0
 
 
-def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int):
-    """``(n, wall_av, wall_f)`` the force pass takes: without a roughness the artificial
-    viscosity acts at walls (``wall_av``) and there is no friction law (``wall_f = 0``);
-    with one, ``wall_f = C_f dx^d / L_w`` (``sph.walls``, "Wall friction")."""
+def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int, g: float = 9.81):
+    """``(n, wall_av, wall_law)`` the force pass takes: without a roughness the artificial
+    viscosity acts at walls (``wall_av``) and there is no friction law (``wall_law[0] = 0``);
+    with one, ``wall_law = (C_f dx^d / L_w, g n^2 dx^d / (L_w dx^(1/3)), s_row dx^d, s_deep / s_row)``:
+    the log law's and Manning's prefactors and the film sums (``sph.walls``, "Wall
+    friction"; ``g`` (m/s^2) is the simulation's gravity)."""
     if manning_n is None:
-        return None, True, 0.0
+        return None, True, NO_WALL_LAW
     n = float(manning_n) if isinstance(manning_n, numbers.Real) and not isinstance(manning_n, (bool, np.bool_)) \
         else None
     if n is None or not math.isfinite(n) or not 0.0 <= n <= MAX_MANNING_N:
         raise ValueError(f"wall_manning_n (the walls' roughness) must be a Manning n in [0, {MAX_MANNING_N:g}] "
                          f"s/m^(1/3) (rock: 0.02-0.05), "
                          f"got {manning_n!r}")
-    cf = walls.skin_friction(n, 0.5 * dx)
-    return n, False, cf * dx ** dim / (walls.wall_contact_length(scheme.kernel, scheme.rc_over_dx, dim) * dx)
+    per_area = dx ** dim / (walls.wall_contact_length(scheme.kernel, scheme.rc_over_dx, dim) * dx)
+    f_log = walls.skin_friction(n, 0.5 * dx) * per_area
+    f_man = walls.manning_friction(n, dx, g) * per_area
+    row, deep = walls.film_sums(scheme.rc_over_dx, dim)
+    return n, False, (f_log, f_man, row * dx ** dim, deep)
+
+
+#: the force pass's friction law when the walls have no stated roughness (none)
+NO_WALL_LAW = (0.0, 0.0, 1.0, 2.0)
 
 
 def _positive(name, v, allow_none=False):
@@ -126,7 +135,8 @@ class Simulation:
         self.c0 = _positive("c0", c0) if c0 is not None else scheme.c0_factor * self.u_max
         self.rc = scheme.rc_over_dx * self.dx
         self.h = 0.5 * self.rc
-        self.wall_manning_n, self.wall_av, self.wall_f = wall_friction(wall_manning_n, scheme, self.dx, dim)
+        self.wall_manning_n, self.wall_av, self.wall_law = wall_friction(wall_manning_n, scheme, self.dx, dim,
+                                                                        float(np.linalg.norm(self.gravity)))
         if not (math.isfinite(skin) and 0.0 <= skin <= 1.0):
             raise ValueError(f"skin must be in [0, 1] (a fraction of rc), got {skin}")
         self.skin = skin * self.rc
@@ -246,7 +256,7 @@ class Simulation:
                          s.kernel, self.rc, self.dim, s.eos, self.rho0, self.c0, self._walls, off, nbr)
         be.forces(pa.pos, pa.vel, pa.rho, be.reciprocal(pa.rho), pa.p, pa.m, pa.kind, pa.acc, g[0], g[1], g[2],
                   s.kernel, self.rc, self.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha,
-                  self.c0, self.wall_av, self.wall_f, self._moving, self._pairs)
+                  self.c0, self.wall_av, self.wall_law, self._moving, self._pairs)
         self._evaluated = True
         self._stale = be.RESIDENT
 

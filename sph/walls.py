@@ -25,6 +25,17 @@ The wall density used in the momentum equation comes from the inverse
 equation of state, ``rho_w = rho(P_w)`` (Adami et al. 2012).  A wall particle
 without fluid neighbours gets ``P_w = 0``, ``rho_w = rho0``.
 
+A wall pushes and never pulls: the fluid pressures a wall particle interpolates
+are taken as 0 where they are negative (fluid in tension), before the Adami term is
+added; that term still carries the hydrostatic pressure on past the water's surface
+(negative for a wall particle above it, as at rest).  Fluid in tension after an impact
+(a 4 m^3/s inrush falling 1.25 m at a roadway's dead end) otherwise gave its walls a
+negative pressure that drew particles into them and through the floor within 2.5 s;
+with the floor the same run holds (``tests/test_sph_wall_pressure.py``).  Flooring the
+wall's pressure itself instead (PySPH's Hughes-Graham walls floor the wall density at
+rho0) held the inrush too but set a resting 3D tank moving, its kinetic energy 12 x
+higher at its peak.
+
 Wall friction.  By default the scheme's artificial viscosity acts between fluid
 and wall particles as between fluid particles; at a wall (velocity 0) it is a
 shear stress of numerical origin, proportional to ``alpha c0 h``.  Walls of a
@@ -44,6 +55,29 @@ shear stress of a fully rough wall, ``tau_w = rho C_f |u_t| u_t``:
   row deep receives 92.8 % (2D) or 93.9 % (3D) of it (the first row's share of ``L_w``).
 * ``C_f`` is capped at ``(kappa / LOG_MIN)^2 = 0.042``, where the first row lies within
   the roughness (see ``LOG_MIN``).
+
+That log law is right for a stream several particles deep.  A stream under a particle
+or two deep is different in two ways, and the law follows each (``film_sums``):
+
+* the particle is the whole water column above its patch of wall, so the stress is
+  the depth-averaged one, Manning's ``tau = rho g n^2 |u| u / y^(1/3)`` at the water's
+  depth ``y`` (the mine's n means exactly this), not the log law's at ``dx/2``;
+* a film thinner than a particle is carried by particles spread over the wall with
+  gaps (a 0.15 m stream at dx 0.25 m covers 59 % of the floor), and each of them
+  must take the stress of the wall it covers, ``dx^(d-1) / phi`` rather than
+  ``dx^(d-1)``, ``phi = y / dx`` the coverage.
+
+The depth seen by a particle comes from its fluid neighbours within rc,
+``s_i = sum_(j != i) V_j (1 - r_ij^2 / rc^2)`` (``film_weight``), against the same sum
+over one full lattice row, ``y / dx = s_i / (s_row dx^d)`` (``s_row`` = 12.9 in 3D, 2.89
+in 2D at rc = 3 dx).  Up to one row the coefficient is ``max(C_f(log), g n^2 / y^(1/3))``
+and the friction is divided by the coverage ``y / dx`` (not below ``FILM_MIN``); from one
+row to the deep lattice's sum (``s_deep / s_row`` = 2.18 in 3D, 2.73 in 2D) it goes
+linearly to the log law's.  Measured in a straight roadway at uniform flow
+(docs/sph.md, "Rough walls in uniform flow", dx 0.25 m): the log law alone ran 22 %
+under Manning's normal depth of 0.19 m (n read 0.020 for 0.030); with the film terms
+the depths of 0.5-4 m^3/s streams, half a particle to 1.8 particles deep, lie within
+-12 % and +11 % of Manning's (n read 0.025-0.035).
 
 Without artificial viscosity at the walls the wall pressure alone stops fluid
 running into a wall: its normal damping, as well as its shear, is gone there.
@@ -103,6 +137,49 @@ def skin_friction(manning_n: float, y_ref: float) -> float:
     # ln(30 y / k_s) in log space: k_s = (21.1 n)^6 underflows to 0 below n ~ 5e-56
     ln = max(math.log(30.0 * y_ref) - 6.0 * math.log(STRICKLER * manning_n), LOG_MIN)
     return (KARMAN / ln) ** 2
+
+
+#: the thinnest film (in spacings) the friction law resolves: a lone particle on a wall
+#: counts as a film a tenth of a spacing deep (its friction then 10 x that of a full row,
+#: times Manning's depth factor 10^(1/3))
+FILM_MIN = 0.1
+
+
+def manning_friction(manning_n: float, depth: float, g: float) -> float:
+    """Skin-friction coefficient ``C_f = g n^2 / y^(1/3)`` of Manning's formula for a
+    stream of depth (hydraulic radius) ``y`` (m): ``tau = rho C_f |U| U`` with the
+    depth-mean velocity U."""
+    return g * manning_n * manning_n / depth ** (1.0 / 3.0)
+
+
+@njit(cache=True, inline="always")
+def film_weight(r2, rc2):
+    """Weight of a fluid neighbour at distance^2 ``r2`` in the sum that tells a particle
+    how deep the water around it is: ``1 - r^2 / rc^2``.  Flatter than the kernel, so
+    the sum follows the number of neighbours within rc, not how near the nearest are:
+    over a sparse film it reads the coverage (a square lattice of half the particles
+    reads 0.45 of a row, a random one 0.55; the kernel itself: 0.35 and 0.66)."""
+    return 1.0 - r2 / rc2
+
+
+def film_sums(rc_over_dx: float, dim: int) -> tuple[float, float]:
+    """``(s_row, s_deep / s_row)``: for a particle of the first fluid row over a flat
+    wall lattice (spacing 1, volumes 1), its fluid neighbours' ``film_weight`` sum over
+    its own row (one full row: a stream one spacing deep), and over a lattice deeper than
+    the support, as a multiple of the former.  At rc = 3 dx: (12.9, 2.18) in 3D,
+    (2.89, 2.73) in 2D."""
+    import numpy as np
+    rc = float(rc_over_dx)
+    reach = int(math.ceil(rc))
+    t = np.arange(-reach, reach + 1, dtype=float)
+    plane = np.stack(np.meshgrid(t, t), -1).reshape(-1, 2) if dim == 3 else t.reshape(-1, 1)
+    h2 = (plane ** 2).sum(axis=1)
+    sums = []
+    for k in range(reach + 1):
+        r2 = h2 + k * k
+        r2 = r2[(r2 > 0) & (r2 < rc * rc)]
+        sums.append(float(np.sum(1.0 - r2 / (rc * rc))))
+    return sums[0], sum(sums) / sums[0]
 
 
 def wall_contact_length(kid: int, rc_over_dx: float, dim: int) -> float:

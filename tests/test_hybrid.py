@@ -463,7 +463,7 @@ def test_a_patch_has_rock_walls_of_its_roadways_roughness_unless_told_otherwise(
     mine = heading()
     mine.roadways[0].manning_n = 0.025
     own = HybridModel(mine, Scenario(duration=10.0), Settings(), ["IN"], dx=DX).patches[0].sim
-    assert own.wall_manning_n == pytest.approx(0.025) and not own.wall_av and own.wall_f > 0
+    assert own.wall_manning_n == pytest.approx(0.025) and not own.wall_av and own.wall_law[0] > 0
     told = HybridModel(mine, Scenario(duration=10.0), Settings(), ["IN"], dx=DX,
                        patch_wall_manning_n=0.04).patches[0].sim
-    assert told.wall_manning_n == pytest.approx(0.04) and told.wall_f > own.wall_f
+    assert told.wall_manning_n == pytest.approx(0.04) and told.wall_law[0] > own.wall_law[0]

@@ -67,7 +67,7 @@ def pair_and_gather(sim):
     acc = np.zeros_like(pa.acc)
     _, _, _, _, _, lap, avc = cpu.forces_constants(s.kernel, sim.rc, sim.dim, s.alpha, sim.c0)
     gather_forces(pa.pos, pa.vel, pa.rho, inv, pa.p, pa.m, pa.kind, acc, g[0], g[1], g[2], s.kernel, sim.rc,
-                  sim.dim, lap, avc, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim.wall_av, sim.wall_f,
+                  sim.dim, lap, avc, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim.wall_av, sim.wall_law,
                   sim._moving, off, nbr)
     out = {"acc": (pa.acc[sim._moving].copy(), acc[sim._moving])}
     if sim.continuity:
@@ -116,7 +116,7 @@ def test_chunking_does_not_change_the_result_beyond_rounding():
         assert hp.bounds[0] == 0 and hp.bounds[-1] == sim._moving.size and np.all(np.diff(hp.bounds) >= 0)
         acc = np.zeros_like(pa.acc)
         cpu.forces(pa.pos, pa.vel, pa.rho, 1.0 / pa.rho, pa.p, pa.m, pa.kind, acc, g[0], g[1], g[2], s.kernel,
-                   sim.rc, sim.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim.c0, sim.wall_av, sim.wall_f,
+                   sim.rc, sim.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim.c0, sim.wall_av, sim.wall_law,
                    sim._moving, hp)
         res.append(acc[sim._moving])
     for a in res[1:]:

@@ -39,11 +39,22 @@ def slab_on_floor(dim, rows, vel, n, dx=0.1, cols=12):
     return sim
 
 
-def tangential_force_per_area(sim, dim, cols, dx=0.1):
+def tangential_force_per_area(sim, dim, cols, dx=0.1, margin=0):
+    """Force per unit floor area on the fluid's columns at least ``margin`` columns from
+    the slab's edges (the edges see fewer fluid neighbours: a stream's edge, a film to
+    the friction law)."""
     pa = sim.particles
     fl = pa.kind == FLUID
-    f = (pa.m[fl, None] * (pa.acc[fl] - sim.gravity)).sum(axis=0)
-    return f / ((cols * dx) ** (dim - 1))
+    keep = fl.copy()
+    for ax in ([0, 1] if dim == 3 else [0]):
+        keep &= (pa.pos[:, ax] > margin * dx) & (pa.pos[:, ax] < (cols - margin) * dx)
+    f = (pa.m[keep, None] * (pa.acc[keep] - sim.gravity)).sum(axis=0)
+    return f / (((cols - 2 * margin) * dx) ** (dim - 1))
+
+
+#: columns from a slab's edge beyond which a particle's fluid neighbours are those of an
+#: unbounded slab (rc = 3 dx)
+INTERIOR = 3
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -52,7 +63,7 @@ def test_a_deep_slab_receives_the_log_law_stress_along_the_wall(dim):
     n, cols, dx = 0.03, 12, 0.1
     vel = (u, 0.0, w)
     sim = slab_on_floor(dim, 5, vel, n, dx, cols)
-    fa = tangential_force_per_area(sim, dim, cols, dx)
+    fa = tangential_force_per_area(sim, dim, cols, dx, INTERIOR)
     tau = RHO0 * walls.skin_friction(n, 0.5 * dx) * u * u
     # the particles' masses follow the hydrostatic density (up to 1.3e-4 above rho0), and L_w
     # is the same lattice sum the slab's rows make: 1e-3 covers both
@@ -62,19 +73,60 @@ def test_a_deep_slab_receives_the_log_law_stress_along_the_wall(dim):
     assert abs(fa[1]) < 1e-9 * tau
 
 
-def test_a_film_one_row_deep_receives_the_first_rows_share():
+def test_a_film_one_row_deep_receives_mannings_stress_at_its_depth():
     n, cols, dx = 0.03, 12, 0.1
-    film = tangential_force_per_area(slab_on_floor(3, 1, (1.0, 0.0, 0.0), n, dx, cols), 3, cols, dx)
-    deep = tangential_force_per_area(slab_on_floor(3, 4, (1.0, 0.0, 0.0), n, dx, cols), 3, cols, dx)
-    # the kernel spreads the stress over the rows within rc; the first row carries 93.9 %
-    # of L_w in 3D (Wendland C2, rc = 3 dx): a thin film is under-stressed by that much
-    assert film[0] / deep[0] == pytest.approx(0.939, abs=0.002)
+    film = tangential_force_per_area(slab_on_floor(3, 1, (1.0, 0.0, 0.0), n, dx, cols), 3, cols, dx, INTERIOR)
+    # a particle one row deep is the whole column: Manning's depth-mean stress at y = dx
+    # (C_f 0.0190 at dx 0.1 m, above the log law's 0.0168 at dx/2); the kernel spreads it
+    # over the rows within rc and the first row carries 93.9 % of L_w (Wendland C2, 3D)
+    tau = RHO0 * walls.manning_friction(n, dx, G)
+    assert tau > RHO0 * walls.skin_friction(n, 0.5 * dx)
+    assert film[0] == pytest.approx(-0.939 * tau, rel=2e-3)
+
+
+def test_a_sparse_film_takes_the_stress_of_all_the_floor_it_covers():
+    n, cols, dx = 0.03, 12, 0.1
+    sim = slab_on_floor(3, 1, (1.0, 0.0, 0.0), n, dx, cols)
+    pa = sim.particles
+    # every other particle of the row, a chequerboard: half the floor's particles, a film
+    # dx/2 deep by volume, with the same floor under it
+    fl = np.nonzero(pa.kind == FLUID)[0]
+    ij = np.rint(pa.pos[fl, :2] / dx - 0.5).astype(int)
+    gone = fl[(ij.sum(axis=1) % 2) == 1]
+    keep = np.setdiff1d(np.arange(pa.n), gone)
+    half = slab_from(sim, keep, n, dx)
+    fa = tangential_force_per_area(half, 3, cols, dx, INTERIOR)
+    # the law reads the film's depth from its fluid neighbours within rc against a full
+    # row's (sph.walls.film_weight); a chequerboard, having lost the nearest neighbours,
+    # reads 0.448 of a row, not its 0.5 by volume
+    k = np.arange(-4, 5)
+    I, J = np.meshgrid(k, k)
+    r2 = (I * I + J * J)[((I + J) % 2 == 0) & ((I != 0) | (J != 0))].ravel()
+    row, _ = walls.film_sums(3.0, 3)
+    y = float(np.sum(1.0 - r2[r2 < 9] / 9.0)) / row
+    assert y == pytest.approx(0.448, abs=1e-3)
+    # each particle then takes Manning's stress at that depth over the floor a film of that
+    # depth would give it, dx^2 / y: all the floor's stress, as the film reads it, not the
+    # covered half's share.  1e-3: the hydrostatic masses, as above
+    tau = RHO0 * walls.manning_friction(n, y * dx, G) * (0.5 / y)
+    assert fa[0] == pytest.approx(-0.939 * tau, rel=2e-3)
+
+
+def slab_from(sim, keep, n, dx):
+    """A new simulation of the particles ``keep`` of ``sim``, evaluated."""
+    from sph.particles import Particles
+    pa = sim.particles
+    sub = Particles(pa.pos[keep].copy(), pa.vel[keep].copy(), pa.rho[keep].copy(), pa.m[keep].copy(),
+                    pa.kind[keep].copy(), p=pa.p[keep].copy())
+    out = Simulation(sub, sim.scheme, sim.domain, sim.dim, dx, u_max=sim.u_max, wall_manning_n=n)
+    out.evaluate()
+    return out
 
 
 def test_the_friction_acts_against_the_tangential_direction_of_motion():
     n, cols, dx = 0.03, 12, 0.1
     vel = np.array([0.6, -0.8, 0.0])            # |u| = 1, diagonal along the floor
-    fa = tangential_force_per_area(slab_on_floor(3, 4, vel, n, dx, cols), 3, cols, dx)
+    fa = tangential_force_per_area(slab_on_floor(3, 4, vel, n, dx, cols), 3, cols, dx, INTERIOR)
     tau = RHO0 * walls.skin_friction(n, 0.5 * dx)
     assert fa[:2] == pytest.approx(-tau * vel[:2], rel=1e-3)
 

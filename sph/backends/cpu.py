@@ -158,7 +158,11 @@ def wall_pressure_at(i, pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, e
         if r2 < rc2:
             r = math.sqrt(r2)
             wt = kn.w_s(kid, r, rc, sk) if mode == wl.ADAMI else rc - r   # wl.wall_weight
-            pj = p[j]
+            # the fluid's tension is not passed on: a wall pushes, never pulls (sph.walls).
+            # Fluid in tension after an impact drew particles into the walls through
+            # it; the hydrostatic term still extrapolates the pressure to a wall
+            # particle above the water (negative there, as at rest)
+            pj = p[j] if p[j] > 0.0 else 0.0
             if hydro:
                 pj += rho[j] * (bx * dx + by * dy + bz * dz)
             num += pj * wt
@@ -238,7 +242,8 @@ def force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi,
 def wall_pair(wall_av, wall_f, alpha, kid, r, rc, sk, dwr, dx, dy, dz):
     """What a wall neighbour j gives fluid particle i: ``(alpha of the pair, W_ij,
     grad_i W_ij)``; the artificial viscosity only with ``wall_av``, the kernel sums of
-    the friction law (``wall_shear``) only with ``wall_f`` > 0."""
+    the friction law (``wall_shear``) only with ``wall_f`` (the law's log-law
+    prefactor, ``wall_law[0]``) > 0."""
     a = alpha if wall_av else 0.0
     if wall_f > 0.0:
         return a, kn.w_s(kid, r, rc, sk), dwr * dx, dwr * dy, dwr * dz
@@ -263,12 +268,38 @@ def wall_shear(wsum, nx, ny, nz, u, v, w, wall_f):
 
 
 @njit(**BODY)
+def film_friction(sf, wall_law):
+    """``wall_f`` of ``wall_shear`` for a fluid particle whose fluid neighbours (itself
+    excluded) sum ``sf = sum_j V_j film_weight(r_ij)``: the depth it sees in spacings,
+    ``y = sf / (s_row dx^d)``; up to one row Manning's stress at that depth (or the log law's if
+    larger) over the coverage ``y``; from one row to the deep lattice's sum, linearly to
+    the log law's (``sph.walls``, "Wall friction").
+    ``wall_law = (f_log, f_manning, s_row dx^d, s_deep / s_row)`` (``simulation.wall_friction``)."""
+    f_log = wall_law[0]
+    f_man = wall_law[1]
+    deep = wall_law[3]
+    y = sf / wall_law[2]
+    if y < wl.FILM_MIN:
+        y = wl.FILM_MIN
+    if y <= 1.0:
+        f = f_man / y ** (1.0 / 3.0)
+        if f < f_log:
+            f = f_log
+        return f / y
+    if y >= deep:
+        return f_log
+    top = f_man if f_man > f_log else f_log
+    return f_log + (top - f_log) * (deep - y) / (deep - 1.0)
+
+
+@njit(**BODY)
 def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu,
-              alpha, wall_av, wall_f, nbr_off, nbr):
+              alpha, wall_av, wall_law, nbr_off, nbr):
     """Acceleration of particle ``i`` summed over its whole list: the gather form, the
     CUDA backend's force pass (one GPU thread per particle).  The CPU evaluates each
     pair once instead (``forces``).  ``wall_av``: artificial viscosity acts with wall
-    particles too; ``wall_f`` > 0: the rough-wall friction law (``wall_shear``)."""
+    particles too; ``wall_law[0]`` > 0: the rough-wall friction law (``wall_shear``
+    with ``film_friction``), which also sums the fluid neighbours' ``film_weight``."""
     rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
     ki = kind[i]
     if ki != FLUID and ki != BUFFER:
@@ -284,10 +315,12 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
     ax = gx
     ay = gy
     az = gz
+    wall_f = wall_law[0]
     wsum = 0.0
     nx = 0.0
     ny = 0.0
     nz = 0.0
+    sf = 0.0
     for k in range(nbr_off[i], nbr_off[i + 1]):
         j = nbr[k]
         ok, dx, dy, dz, r2, r, dwr = gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk)
@@ -300,6 +333,8 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
             nx += gjx
             ny += gjy
             nz += gjz
+        elif wall_f > 0.0 and j != i:
+            sf += m[j] * inv_rho[j] * wl.film_weight(r2, rc2)
         du, dv, dw_, vdotx = relative_velocity(ui, vi, wi, vel, j, dx, dy, dz)
         sx, sy, sz = force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi, p[j],
                                 inv_rho[j], rho[j], rc, h, eta2, lap, avc, pg, laminar, mu, a_ij)
@@ -308,7 +343,7 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
         ay += mj * sy
         az += mj * sz
     if wall_f > 0.0 and ki == FLUID:
-        fx, fy, fz = wall_shear(wsum, nx, ny, nz, ui, vi, wi, wall_f)
+        fx, fy, fz = wall_shear(wsum, nx, ny, nz, ui, vi, wi, film_friction(sf, wall_law))
         ax += fx
         ay += fy
         az += fz
@@ -438,6 +473,11 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
                          nbr_off, nbr)
 
 
+#: ``HalfPairs.buf`` columns with the friction law: the force, the fluid kernel sum, the
+#: wall kernel sum and the wall normal's three components
+FRICTION_COLUMNS = 8
+
+
 @njit(**BODY)
 def zero_rows(buf, ch, base):
     """Clear chunk ``ch``'s rows of ``buf`` (``HalfPairs``)."""
@@ -459,11 +499,16 @@ def rows_sum(buf, col, i, lo, base):
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha,
-                  c0, wall_av, wall_f, moving, hoff, hnbr, bounds, lo, base, buf, record, near_j, near_dwr, near_n):
+                  c0, wall_av, wall_law, moving, hoff, hnbr, bounds, lo, base, buf, record, near_j, near_dwr, near_n):
     """``forces`` over the half lists: chunk ``ch`` of the moving particles adds each
     pair's force to i in registers and to j in its own rows of ``buf``; then every
-    moving particle's rows are summed in chunk order."""
+    moving particle's rows are summed in chunk order.  With the friction law, columns
+    3-7 of ``buf`` collect the fluid neighbours' film-weight sum (both ways) and the wall
+    sums (i only); the friction needs the whole first sum, so it is applied with the
+    rows' sums."""
     rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
+    wall_f = wall_law[0]
+    fric = wall_f > 0.0
     _, _, _, _, _, lap, avc = forces_constants(kid, rc, dim, alpha, c0)
     for ch in prange(bounds.shape[0] - 1):
         shift = base[ch] - lo[ch]          # row of particle j in this chunk's rows: shift + j
@@ -483,6 +528,7 @@ def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, 
             nx = 0.0
             ny = 0.0
             nz = 0.0
+            sf = 0.0
             c = hoff[ii]
             for k in range(hoff[ii], hoff[ii + 1]):
                 j = hnbr[k]
@@ -513,22 +559,38 @@ def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, 
                     buf[rj, 0] -= mi * sx
                     buf[rj, 1] -= mi * sy
                     buf[rj, 2] -= mi * sz
-            if wall_f > 0.0 and kind[i] == FLUID:
-                fx, fy, fz = wall_shear(wsum, nx, ny, nz, ui, vi, wi, wall_f)
-                ax += fx
-                ay += fy
-                az += fz
+                    if fric:
+                        wk = wl.film_weight(r2, rc2)
+                        sf += mj * inv_rho[j] * wk
+                        buf[rj, 3] += mi * iri * wk
             ri = shift + i
             buf[ri, 0] += ax
             buf[ri, 1] += ay
             buf[ri, 2] += az
+            if fric:
+                buf[ri, 3] += sf
+                buf[ri, 4] += wsum
+                buf[ri, 5] += nx
+                buf[ri, 6] += ny
+                buf[ri, 7] += nz
             if record:
                 near_n[ii] = c - hoff[ii]
     for ii in prange(moving.shape[0]):
         i = moving[ii]
-        acc[i, 0] = gx + rows_sum(buf, 0, i, lo, base)
-        acc[i, 1] = gy + rows_sum(buf, 1, i, lo, base)
-        acc[i, 2] = gz + rows_sum(buf, 2, i, lo, base)
+        ax = gx + rows_sum(buf, 0, i, lo, base)
+        ay = gy + rows_sum(buf, 1, i, lo, base)
+        az = gz + rows_sum(buf, 2, i, lo, base)
+        if fric and kind[i] == FLUID:
+            fx, fy, fz = wall_shear(rows_sum(buf, 4, i, lo, base), rows_sum(buf, 5, i, lo, base),
+                                    rows_sum(buf, 6, i, lo, base), rows_sum(buf, 7, i, lo, base),
+                                    vel[i, 0], vel[i, 1], vel[i, 2],
+                                    film_friction(rows_sum(buf, 3, i, lo, base), wall_law))
+            ax += fx
+            ay += fy
+            az += fz
+        acc[i, 0] = ax
+        acc[i, 1] = ay
+        acc[i, 2] = az
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
@@ -583,16 +645,18 @@ def _density_rate_pairs(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim,
 
 
 def forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-           wall_av, wall_f, active, pairs):
+           wall_av, wall_law, active, pairs):
     """Acceleration of fluid and buffer particles (``active``: gravity, pressure
     gradient, artificial and laminar viscosity, wall friction) in one pass over the
     half lists ``pairs`` (``force_pairs``), which with ``pairs.record`` also notes the
     pairs inside rc for ``density_rate``.  ``inv_rho = 1/rho`` is precomputed so that
     the pair loop multiplies.  ``active`` is the set ``pairs`` was built for, which it
-    keeps (``HalfPairs.moving``).  ``wall_av``, ``wall_f``: see ``forces_at``."""
+    keeps (``HalfPairs.moving``).  ``wall_av``, ``wall_law``: see ``forces_at``."""
     hp = pairs
+    if wall_law[0] > 0.0 and hp.buf.shape[1] < FRICTION_COLUMNS:
+        hp.buf = np.empty((hp.buf.shape[0], FRICTION_COLUMNS), dtype=np.float64)
     _forces_pairs(pos, vel, rho, inv_rho, p, m, hp.kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-                  wall_av, wall_f, hp.moving, hp.off, hp.nbr, hp.bounds, hp.lo, hp.base, hp.buf, hp.record, hp.near_j, hp.near_dwr,
+                  wall_av, (float(wall_law[0]), float(wall_law[1]), float(wall_law[2]), float(wall_law[3])), hp.moving, hp.off, hp.nbr, hp.bounds, hp.lo, hp.base, hp.buf, hp.record, hp.near_j, hp.near_dwr,
                   hp.near_n)
 
 
