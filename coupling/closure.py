@@ -102,8 +102,10 @@ class ClosureEntry:
 #: bumped whenever what a patch measures changes for the same geometry and settings (its
 #: physics, time step or particle sampling), so that a cache never hands back a
 #: measurement of older code: 2 = the stable scheme at cfl 0.4 with roadway-aligned walls;
-#: 3 = entries carry their outflow fraction; 4 = rock walls with the roadways' Manning n
-MEASUREMENT_VERSION = 4
+#: 3 = entries carry their outflow fraction; 4 = rock walls with the roadways' Manning n;
+#: 5 = the rock walls' film terms (Manning's stress under streams a particle deep) and
+#: walls that take no tension
+MEASUREMENT_VERSION = 5
 
 
 def piece_key(piece, dx: float, scheme: str) -> dict:
