@@ -53,7 +53,8 @@ MAX_MANNING_N = 1.0
 def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int, g: float = 9.81):
     """``(n, wall_av, wall_law)`` the force pass takes: without a roughness the artificial
     viscosity acts at walls (``wall_av``) and there is no friction law (``wall_law[0] = 0``);
-    with one, ``wall_law = (C_f dx^d / L_w, g n^2 dx^d / (L_w dx^(1/3)), s_row dx^d, s_deep / s_row)``:
+    with one, ``wall_law = (C_f dx^d / L_w, g n^2 dx^d / (L_w dx^(1/3)), s_row V_0, s_deep / s_row)``
+    (``V_0`` a particle's volume on the start lattice):
     the log law's and Manning's prefactors and the film sums (``sph.walls``, "Wall
     friction"; ``g`` (m/s^2) is the simulation's gravity)."""
     if manning_n is None:
@@ -64,11 +65,21 @@ def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int, g: float = 9.8
         raise ValueError(f"wall_manning_n (the walls' roughness) must be a Manning n in [0, {MAX_MANNING_N:g}] "
                          f"s/m^(1/3) (rock: 0.02-0.05), "
                          f"got {manning_n!r}")
+    row, deep = walls.film_sums(scheme.rc_over_dx, dim)
+    if row <= 0.0:
+        raise ValueError(f"rough walls (wall_manning_n) need a support wider than one spacing to read the water's "
+                         f"depth; the scheme has rc = {scheme.rc_over_dx:g} dx (use rc_over_dx > 1)")
     per_area = dx ** dim / (walls.wall_contact_length(scheme.kernel, scheme.rc_over_dx, dim) * dx)
     f_log = walls.skin_friction(n, 0.5 * dx) * per_area
     f_man = walls.manning_friction(n, dx, g) * per_area
-    row, deep = walls.film_sums(scheme.rc_over_dx, dim)
-    return n, False, (f_log, f_man, row * dx ** dim, deep)
+    # a particle's volume on the start lattice: dx^d with continuity masses, 1 / sum W with
+    # summation masses (geometry.build_particles); the depth is read in those volumes
+    if scheme.density == CONTINUITY:
+        vol = dx ** dim
+    else:
+        from sph.geometry import lattice_sum
+        vol = 1.0 / lattice_sum(scheme.kernel_density, scheme.rc_over_dx * dx, dx, dim)
+    return n, False, (f_log, f_man, row * vol, deep)
 
 
 #: the force pass's friction law when the walls have no stated roughness (none)

@@ -25,8 +25,9 @@ The wall density used in the momentum equation comes from the inverse
 equation of state, ``rho_w = rho(P_w)`` (Adami et al. 2012).  A wall particle
 without fluid neighbours gets ``P_w = 0``, ``rho_w = rho0``.
 
-A wall pushes and never pulls: the fluid pressures a wall particle interpolates
-are taken as 0 where they are negative (fluid in tension), before the Adami term is
+A wall pushes and never pulls: the fluid pressures a wall particle (or an emitter's
+buffer particle, which takes its pressure the same way) interpolates are taken as 0
+where they are negative (fluid in tension), before the Adami term is
 added; that term still carries the hydrostatic pressure on past the water's surface
 (negative for a wall particle above it, as at rest).  Fluid in tension after an impact
 (a 4 m^3/s inrush falling 1.25 m at a roadway's dead end) otherwise gave its walls a
@@ -179,7 +180,8 @@ def film_sums(rc_over_dx: float, dim: int) -> tuple[float, float]:
         r2 = h2 + k * k
         r2 = r2[(r2 > 0) & (r2 < rc * rc)]
         sums.append(float(np.sum(1.0 - r2 / (rc * rc))))
-    return sums[0], sum(sums) / sums[0]
+    # rc <= dx: no neighbour within rc, no depth to read (simulation.wall_friction refuses it)
+    return sums[0], (sum(sums) / sums[0] if sums[0] > 0 else 0.0)
 
 
 def wall_contact_length(kid: int, rc_over_dx: float, dim: int) -> float:

@@ -42,7 +42,7 @@ def test_a_rock_roadway_at_uniform_flow_runs_at_mannings_normal_depth():
     # filling the roadway beyond: 1.2 % short at 14 s)
     assert abs(discharge / q - 1) < 0.03
     # Manning's normal depth for this roadway is 0.190 m (three quarters of a particle).
-    # The 50 m roadway of the benchmark settles 2.8 % under it; this short run reads 3.3 %
+    # The 50 m roadway of the benchmark settles 2.6-3.0 % under it; this short run reads 3.3 %
     # under.  8 %: that and a margin (the benchmark's other flows lie within 12 %), while
     # the log law alone (before the film terms) ran 22 % under (n read 0.020 for 0.030)
     assert abs(depth / normal_depth(q, n, slope) - 1) < 0.08

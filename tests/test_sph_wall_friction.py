@@ -77,7 +77,7 @@ def test_a_film_one_row_deep_receives_mannings_stress_at_its_depth():
     n, cols, dx = 0.03, 12, 0.1
     film = tangential_force_per_area(slab_on_floor(3, 1, (1.0, 0.0, 0.0), n, dx, cols), 3, cols, dx, INTERIOR)
     # a particle one row deep is the whole column: Manning's depth-mean stress at y = dx
-    # (C_f 0.0190 at dx 0.1 m, above the log law's 0.0168 at dx/2); the kernel spreads it
+    # (C_f 0.0190 at dx 0.1 m, above the log law's 0.0170 at dx/2); the kernel spreads it
     # over the rows within rc and the first row carries 93.9 % of L_w (Wendland C2, 3D)
     tau = RHO0 * walls.manning_friction(n, dx, G)
     assert tau > RHO0 * walls.skin_friction(n, 0.5 * dx)
@@ -107,7 +107,7 @@ def test_a_sparse_film_takes_the_stress_of_all_the_floor_it_covers():
     assert y == pytest.approx(0.448, abs=1e-3)
     # each particle then takes Manning's stress at that depth over the floor a film of that
     # depth would give it, dx^2 / y: all the floor's stress, as the film reads it, not the
-    # covered half's share.  1e-3: the hydrostatic masses, as above
+    # covered half's share.  2e-3: the hydrostatic masses, as above, and the 0.939 rounded
     tau = RHO0 * walls.manning_friction(n, y * dx, G) * (0.5 / y)
     assert fa[0] == pytest.approx(-0.939 * tau, rel=2e-3)
 
@@ -173,3 +173,25 @@ def test_a_vanishing_roughness_is_a_smooth_wall_not_a_crash():
 def test_numpy_numbers_are_accepted_as_roughness():
     sim = slab_on_floor(2, 2, (1.0, 0.0, 0.0), np.float32(0.03))
     assert sim.wall_manning_n == pytest.approx(0.03)
+
+
+@pytest.mark.parametrize("name", ["stable", "paper"])
+def test_the_depth_is_read_in_the_particles_own_volumes(name):
+    # continuity masses give a particle dx^d of volume, summation masses 1 / sum_lattice W
+    # (0.81 dx^3 for the paper's spiky kernel in 3D): a full row must read one row deep in
+    # either, or a summation scheme's deep water would read as a film
+    from sph.simulation import wall_friction
+    s = schemes.get(name)
+    dx = 0.1
+    parts = geo.build_particles(geo.fluid_block((0, 0, 0), (1, 1, 1), dx, 3), np.zeros((0, 3)), s, dx, 3,
+                                RHO0, 20.0, G)
+    vol = float(parts.m[0] / parts.rho[0])
+    _, _, law = wall_friction(0.03, s, dx, 3)
+    row, _ = walls.film_sums(s.rc_over_dx, 3)
+    assert law[2] == pytest.approx(row * vol, rel=1e-12)
+
+
+def test_rough_walls_need_a_support_wider_than_a_spacing():
+    from sph.simulation import wall_friction
+    with pytest.raises(ValueError, match="rc_over_dx > 1"):
+        wall_friction(0.03, schemes.stable().with_(rc_over_dx=1.0), 0.1, 3)

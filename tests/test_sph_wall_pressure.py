@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from sph.particles import BOUNDARY, FLUID
-from tests.test_sph_wall_friction import slab_on_floor
+from test_sph_wall_friction import slab_on_floor
 
 
 def test_a_wall_beside_fluid_in_tension_gets_no_negative_pressure():
@@ -19,13 +19,13 @@ def test_a_wall_beside_fluid_in_tension_gets_no_negative_pressure():
     pa = sim.particles
     assert pa.p[pa.kind == FLUID].max() < -1e5
     walls = pa.kind == BOUNDARY
-    # what the floor still gets is the Adami term's weight of the water above it: between 0
-    # and rho0 g times the slab's depth and the wall's own (0.3 + 0.25 m): under 6e3 Pa.
+    # what the floor still gets is the Adami term's weight of the water above it within rc
+    # (0.3 m): the top wall layer sees fluid at most 0.25 m above it, rho0 g 0.25 = 2.5e3 Pa.
     # (The term also carries the pressure on past the water's surface, negative above it,
     # as at rest: flooring the wall's pressure itself instead, tried, set the 3D resting
     # tank moving, its kinetic energy 12 x higher at its peak.)
     assert pa.p[walls].min() >= 0.0
-    assert pa.p[walls].max() < 6e3
+    assert pa.p[walls].max() < 3e3
 
 
 def test_a_heavy_inrush_at_a_dead_end_stays_inside_its_roadway():

@@ -255,7 +255,8 @@ def wall_shear(wsum, nx, ny, nz, u, v, w, wall_f):
     """Acceleration of a fluid particle from the rough-wall friction law
     (``sph.walls``, "Wall friction"): ``-wall_f (sum_j W_ij) |u_t| u_t``, ``u_t`` the
     velocity less its component along ``(nx, ny, nz) = sum_j grad W_ij`` over the wall
-    neighbours (the wall normal up to sign and length).  ``wall_f = C_f dx^d / L_w``."""
+    neighbours (the wall normal up to sign and length).  ``wall_f = C_f dx^d / L_w``, the
+    particle's coefficient (``film_friction``)."""
     g2 = nx * nx + ny * ny + nz * nz
     if wsum <= 0.0 or g2 <= 0.0:
         return 0.0, 0.0, 0.0
@@ -473,8 +474,8 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
                          nbr_off, nbr)
 
 
-#: ``HalfPairs.buf`` columns with the friction law: the force, the fluid kernel sum, the
-#: wall kernel sum and the wall normal's three components
+#: ``HalfPairs.buf`` columns with the friction law: the force, the fluid neighbours'
+#: film-weight sum, the wall kernel sum and the wall normal's three components
 FRICTION_COLUMNS = 8
 
 
