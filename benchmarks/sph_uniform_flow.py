@@ -135,7 +135,9 @@ def main():
     tmp = Path(a.out) / "uniform_flow.json.tmp"
     tmp.write_text(json.dumps({"facts": facts, "rows": rows}, indent=1))
     os.replace(tmp, Path(a.out) / "uniform_flow.json")
-    (Path(a.out) / "uniform_flow.md").write_text(md)
+    tmp = Path(a.out) / "uniform_flow.md.tmp"
+    tmp.write_text(md)
+    os.replace(tmp, Path(a.out) / "uniform_flow.md")
     print(md)
 
 

@@ -70,7 +70,8 @@ or two deep is different in two ways, and the law follows each (``film_sums``):
 
 The depth seen by a particle comes from its fluid neighbours within rc,
 ``s_i = sum_(j != i) V_j (1 - r_ij^2 / rc^2)`` (``film_weight``), against the same sum
-over one full lattice row, ``y / dx = s_i / (s_row dx^d)`` (``s_row`` = 12.9 in 3D, 2.89
+over one full lattice row, ``y / dx = s_i / (s_row V_0)`` (``V_0`` a particle's volume on
+the start lattice, dx^d for continuity masses; ``s_row`` = 12.9 in 3D, 2.89
 in 2D at rc = 3 dx).  Up to one row the coefficient is ``max(C_f(log), g n^2 / y^(1/3))``
 and the friction is divided by the coverage ``y / dx`` (not below ``FILM_MIN``); from one
 row to the deep lattice's sum (``s_deep / s_row`` = 2.18 in 3D, 2.73 in 2D) it goes

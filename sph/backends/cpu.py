@@ -272,10 +272,10 @@ def wall_shear(wsum, nx, ny, nz, u, v, w, wall_f):
 def film_friction(sf, wall_law):
     """``wall_f`` of ``wall_shear`` for a fluid particle whose fluid neighbours (itself
     excluded) sum ``sf = sum_j V_j film_weight(r_ij)``: the depth it sees in spacings,
-    ``y = sf / (s_row dx^d)``; up to one row Manning's stress at that depth (or the log law's if
+    ``y = sf / (s_row V_0)`` (``V_0`` a particle's volume on the start lattice); up to one row Manning's stress at that depth (or the log law's if
     larger) over the coverage ``y``; from one row to the deep lattice's sum, linearly to
     the log law's (``sph.walls``, "Wall friction").
-    ``wall_law = (f_log, f_manning, s_row dx^d, s_deep / s_row)`` (``simulation.wall_friction``)."""
+    ``wall_law = (f_log, f_manning, s_row V_0, s_deep / s_row)`` (``simulation.wall_friction``)."""
     f_log = wall_law[0]
     f_man = wall_law[1]
     deep = wall_law[3]
