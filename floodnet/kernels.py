@@ -1222,7 +1222,7 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
         # of a large mine cost)
         if not in_list[v] and d_old[v] == 0.0 and vkind[v] != FREE:
             continue
-        d = node_water_depth(v, net, eta, Af, mode, Q)
+        d = node_water_depth(v, net, eta, V, Af, mode, Q)
         if d > maxdepth[v]:
             maxdepth[v] = d
         if math.isnan(arrival[v]) and d >= arr_d:
@@ -1395,33 +1395,94 @@ def free_outfall_depth(v, net, Q):
 
 
 @jit
-def node_water_depth(v, net, eta, Af, mode, Q):
-    """Depth of water at node v (m): what stands above its floor, or, where water runs
-    past the node on a slope (the node's volume then ponds below its floor), the flow
-    depth in the faces beside it; at a free outfall, the control depth of the outflow."""
+def _volume_surface(u, net, eta, V, Q, fshape_f, fw_f, fh_f, ftop_f):
+    """(depth m, surface m, floor m) of the water in volume u as a stream sees it: a
+    cell's mean depth (its volume over its length, as a section depth of the roadway's
+    section) over the floor at its centre; a node's water over its floor (a free
+    outfall's control depth, a fixed outlet's level)."""
+    vkind = net[0][0]
+    if u >= len(net[5]):
+        p = net[0][2][u]
+        zc = 0.5 * (net[0][5][p] + net[0][6][p])
+        y = sections.depth_from_area(fshape_f, fw_f, fh_f, ftop_f, V[u] / net[0][7][p]) if V[u] > 0.0 else 0.0
+        return y, zc + y, zc
+    z = net[5][u]
+    if vkind[u] == FREE:
+        y = free_outfall_depth(u, net, Q)
+    elif vkind[u] == FIXED:
+        y = max(net[4][u] - z, 0.0)
+    else:
+        y = max(eta[u] - z, 0.0)
+    return y, z + y, z
+
+
+@jit
+def node_water_depth(v, net, eta, V, Af, mode, Q):
+    """Depth of water at node v (m). A node's volume holds the half segments of its
+    roadways at one level: the water's surface where it stands still, but not where it
+    runs down a slope past the node. There the stream's surface falls with the floor,
+    the node's level lies below it at the node by up to half a segment's fall, and on a
+    steep slope the node's water ponds below its floor (on a 2 % roadway carrying a
+    stream 0.124 m deep, the level over the floor of a node between two roadways read
+    0.094 m at 5 m cells, 0.046 m at 12 m). So the depth is the deepest of
+
+    * the pool: the node's level over its floor;
+    * each stream arriving: the flow depth in the face that brings it, never deeper
+      than its surface stands over the node's floor (a pool rising up a slope);
+    * each stream leaving down a roadway: the mean depth of the cell it runs into,
+      weighted by phi, how much of the floor's fall between that cell and the volume
+      beyond it the surface follows (1 a stream, 0 a pool: ``stream_fraction``), and
+      the pool depth by 1 - phi; so water at rest reads its level, a stream its depth,
+      and the depth is continuous as one turns into the other. (Not through a roadway
+      too short for a cell of its own.)
+
+    Shafts and roadways that end over a step (``fdrop``) count for neither: what falls
+    down them lands in the node's pool.
+    At a free outfall, the control depth of the outflow."""
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
     node_ptr, node_adj = net[3]
     z = net[5][v]
     vkind = net[0][0]
     if vkind[v] == FREE:
         return free_outfall_depth(v, net, Q)
-    if eta[v] >= z:
-        # water stands over the floor: a face drowned in that pool says nothing new
-        return eta[v] - z
-    # the node's volume ponds below its floor (a node on a slope): the water runs past,
-    # as deep as it flows in the faces beside the node; where the water comes towards the
-    # node (a pool rising up the slope), never deeper than its surface stands over the
-    # node's floor: the face, half a cell down the slope, would otherwise report the
-    # pool's depth there (on the demo 100 s early at 20 m cells, and grid-dependent)
-    d = 0.0
+    pool = max(eta[v] - z, 0.0)
+    d = pool
     for k in range(node_ptr[v], node_ptr[v + 1]):
         f = node_adj[k]
-        if mode[f] != 0 and Af[f] > 0.0 and fkind[f] != FACE_SHAFT:
+        if mode[f] == 0 or not Af[f] > 0.0 or fdrop[f]:
+            # shafts, and roadways that end over a step: what falls down them lands in the
+            # node's water, and what leaves by them starts above it
+            continue
+        forward = fL[f] == v
+        leaving = Q[f] > 0.0 if forward else Q[f] < 0.0
+        if not leaving:
             if Af[f] > sections.wetted_area(fshape[f], fw[f], fh[f], ftop[f], d):
                 y = sections.depth_from_area(fshape[f], fw[f], fh[f], ftop[f], Af[f])
-                leaving = Q[f] > 0.0 if fL[f] == v else Q[f] < 0.0
-                d = max(d, y if leaving else min(y, fz[f] + y - z))
+                d = max(d, min(y, fz[f] + y - z))
+            continue
+        D = fR[f] if forward else fL[f]
+        if D < len(net[5]):
+            # a roadway too short for a cell of its own ends in another node's water
+            continue
+        yD, sD, zD = _volume_surface(D, net, eta, V, Q, fshape[f], fw[f], fh[f], ftop[f])
+        if yD <= d:
+            continue
+        DD = fR[f + 1] if forward else fL[f - 1]
+        yDD, sDD, zDD = _volume_surface(DD, net, eta, V, Q, fshape[f], fw[f], fh[f], ftop[f])
+        phi = stream_fraction(sD - sDD, zD - zDD)
+        d = max(d, pool + phi * (yD - pool))
     return d
+
+
+@jit
+def stream_fraction(surface_fall, floor_fall):
+    """How much of the floor's fall (m) between two volumes the water's surface follows
+    (its fall, m), in [0, 1]: 1 in a stream running down the slope (uniform flow falls
+    with the floor; more, drawn down to an outfall), 0 in water standing level; 0 where
+    the floor does not fall."""
+    if not floor_fall > 1e-9:
+        return 0.0
+    return min(max(surface_fall / floor_fall, 0.0), 1.0)
 
 
 @jit
@@ -1467,7 +1528,7 @@ def report_fields(net, eta, V, Af, mode, Q, r_crown, depth, level, edge_depth, e
             depth[v] = max(bc[v] - node_z[v], 0.0)
             level[v] = node_z[v] + depth[v]
         else:
-            depth[v] = node_water_depth(v, net, eta, Af, mode, Q)
+            depth[v] = node_water_depth(v, net, eta, V, Af, mode, Q)
             level[v] = node_z[v] + depth[v]
             if vkind[v] < FIXED and eta[v] > level[v]:
                 level[v] = eta[v]

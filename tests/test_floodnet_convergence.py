@@ -30,7 +30,7 @@ def test_arrival_times_and_peak_depths_converge_under_refinement():
     # the same nodes are reached at every resolution
     assert np.array_equal(np.isfinite(s1.arrival_time), np.isfinite(s4.arrival_time))
     # halving the default cells moves every node's arrival time and peak depth by less than
-    # 2 % (measured over the 33 nodes reached after the first minute: largest 1.84 % and
+    # 2 % (measured over the 33 nodes reached after the first minute: largest 1.85 % and
     # 0.91 %, median 0.42 % and 0.11 %). At 20 m cells the largest arrival change is 3.5 %
     # (10 -> 5 m: 1.74 %), which is why the default is 12 m.
     assert arr_a.max() < 0.02 and peak_a.max() < 0.02

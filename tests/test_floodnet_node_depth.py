@@ -1,0 +1,114 @@
+"""The depth the network reports at a node is the water's depth there, for a stream
+running past it as for a pool standing over it.
+
+A node's volume holds the half segments of its roadways at one level. Where the water
+stands still that level is its surface; where it runs down a slope past the node, the
+stream's surface falls with the floor and the node's level says little about the depth
+at the node: on a 2 % roadway carrying a stream 0.13 m deep, the level over the floor of
+a node between two roadways read 0.094 m at 5 m cells and 0.046 m at the default 12 m
+(under the 5 cm arrival depth), and a front reaching such a node went unreported.
+``kernels.node_water_depth`` takes the deepest of the pool, each arriving stream's flow
+depth and each leaving stream's depth in the cell it runs into (weighted by how much of
+the floor's fall the surface there follows).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from floodnet.model import FloodModel, Scenario, Settings
+from mines import CrossSection, Hydrograph, Inrush, Mine, Node, Roadway
+
+RECT = CrossSection("rectangle", 3.6, 3.0)
+N_ROCK = 0.03
+SLOPE = 0.02
+Q = 0.5                 # m^3/s: a stream 0.124 m deep at normal depth (Manning, 3.6 m wide)
+STEADY_S = 400.0        # s: the 60 m roadway is steady long before (its water crosses it in ~60 s)
+
+
+def sloping_roadway(mid_node: bool, q=Q, stop_time=np.inf, dead_end=False) -> Mine:
+    """60 m at 2 % from A (inflow) down to B (free outlet, or a dead end); with
+    ``mid_node`` it is two 30 m roadways meeting at M."""
+    m = Mine(name="slope")
+    b = Node("B", 60.0, 0.0, -60.0 * SLOPE) if dead_end else \
+        Node("B", 60.0, 0.0, -60.0 * SLOPE, "outlet", outlet="free")
+    if mid_node:
+        m.nodes = [Node("A", 0.0, 0.0, 0.0), Node("M", 30.0, 0.0, -30.0 * SLOPE), b]
+        m.roadways = [Roadway("R1", "A", "M", RECT, manning_n=N_ROCK),
+                      Roadway("R2", "M", "B", RECT, manning_n=N_ROCK)]
+    else:
+        m.nodes = [Node("A", 0.0, 0.0, 0.0), b]
+        m.roadways = [Roadway("R", "A", "B", RECT, manning_n=N_ROCK)]
+    m.inrushes = [Inrush("A", Hydrograph("constant", rate=q, stop_time=stop_time))]
+    return m
+
+
+def steady_node_depth(mine: Mine, node: str, dx: float) -> float:
+    model = FloodModel(mine, Scenario(duration=STEADY_S, report_interval=STEADY_S), Settings(dx=dx))
+    model.advance_to(STEADY_S)
+    return float(model.node_depth()[mine.node_index()[node]])
+
+
+@pytest.fixture(scope="module")
+def converged():
+    """Both node depths at 0.5 m cells (their change from 1 m cells is under 1 %)."""
+    return {"M": steady_node_depth(sloping_roadway(True), "M", 0.5),
+            "A": steady_node_depth(sloping_roadway(False), "A", 0.5)}
+
+
+@pytest.mark.parametrize("dx", [2.0, 5.0, 12.0])
+def test_a_stream_past_a_junction_on_a_slope_reads_its_depth_at_every_cell_size(converged, dx):
+    # measured: 0.1348 / 0.1335 / 0.1275 m against 0.1350 m at 0.5 m cells (the node's level
+    # over its floor: 0.121 / 0.094 / 0.046 m); 8 %: the cells' own mean depth at 12 m lies
+    # 6 % from the converged one
+    d = steady_node_depth(sloping_roadway(True), "M", dx)
+    assert d == pytest.approx(converged["M"], rel=0.08), (dx, d, converged["M"])
+
+
+@pytest.mark.parametrize("dx", [2.0, 5.0, 12.0])
+def test_the_dead_end_an_inrush_runs_down_from_reads_the_streams_depth(converged, dx):
+    # measured: 0.1399 / 0.1335 / 0.1310 m against 0.1429 m at 0.5 m cells (the level over the
+    # floor: 0.130 / 0.094 / 0.028 m); 10 %: the depth read is the first cell's mean, half a
+    # cell down a stream that falls from 0.143 m at the face to 0.133 m within its first 1.5 m
+    d = steady_node_depth(sloping_roadway(False), "A", dx)
+    assert d == pytest.approx(converged["A"], rel=0.10), (dx, d, converged["A"])
+
+
+@pytest.fixture(scope="module")
+def filling_pool():
+    """60 m^3 run down into a dead end: the front reaches M at ~23 s, a stream 0.13 m deep
+    passes it, the pool it fills drowns it from ~90 s, and after the inflow stops (120 s)
+    the pool settles 0.22 m over M's floor. Sampled every 0.5 s to 400 s, then run on to
+    1500 s."""
+    mine = sloping_roadway(True, stop_time=120.0, dead_end=True)
+    model = FloodModel(mine, Scenario(duration=1500.0, report_interval=1500.0), Settings(dx=5.0))
+    iM = mine.node_index()["M"]
+    depth = []
+    for tt in np.arange(0.5, 400.0 + 1e-9, 0.5):
+        model.advance_to(float(tt))
+        depth.append(float(model.node_depth()[iM]))
+    model.advance_to(1500.0)
+    return mine, model, np.array(depth)
+
+
+def test_the_depth_is_continuous_from_front_to_stream_to_pool(filling_pool):
+    # the level-over-floor rule dropped by 4.2 cm in one 0.5 s sample when the node's level
+    # passed its floor behind the front (from the face's depth to the level's); the steepest
+    # real change is the front's own rise, 8 mm per sample, and 2 cm is half the old drop
+    mine, model, depth = filling_pool
+    jumps = np.abs(np.diff(depth))
+    assert depth.max() > 0.12, "the stream must have passed M"
+    assert jumps.max() < 0.02, (int(np.argmax(jumps)), jumps.max())
+
+
+def test_water_at_rest_over_a_slope_node_reads_its_level(filling_pool):
+    # once the pool has settled M reads its level over its floor, to rounding, and the
+    # surface is level from M to the dead end
+    mine, model, depth = filling_pool
+    idx = mine.node_index()
+    z = mine.nodes[idx["M"]].z
+    d = float(model.node_depth()[idx["M"]])
+    assert d == pytest.approx(float(model.eta[idx["M"]]) - z, abs=1e-9)
+    assert 0.15 < d < 0.3, "60 m^3 stand 0.22 m over M's floor"
+    level = model.node_level()
+    assert level[idx["M"]] == pytest.approx(level[idx["B"]], abs=1e-4)
