@@ -28,7 +28,11 @@ Measured at each outflow stub's end (where the hybrid's patch hands over): the
 discharge split (share of the outflow, mean over the last AVG_S seconds), the arrival
 time (depth >= 0.05 m) and the mean depth over the last AVG_S; and the wall time.
 Errors are against full-3D. The hybrid online reads its patch's own water there while
-the patch runs (``stub_end_probes``), the network's interface node after that.
+the patch runs (``stub_end_probes``), the network's interface node after that. A last
+column gives each depth against the steady 1D depth of full-3D's discharge in that
+roadway (``manning_depths``: Manning with the scene's n and the critical depth at the
+outlet, integrated along the roadway), which carries neither model's discretisation:
+it says how far each one, full-3D included, is from what the roughness implies.
 
     python benchmarks/hybrid_study.py [--dx 0.25] [--duration 50] [--scenes tee fork inrush]
         [--only-hybrid]     (rerun the online hybrid rows only, the rest kept from --out)
@@ -388,6 +392,27 @@ def main():
     report(out, Path(args.out).with_suffix(".png"))
 
 
+def manning_depths(name, res):
+    """The steady 1D depth at each probe for full-3D's discharge in that roadway
+    (``floodnet.geometry.backwater_depth``): Manning with the roadway's n, the critical
+    depth at its free outlet, the M2 curve between (the normal depth on a steep floor).
+    It is what the scene's roughness says, with neither model's discretisation in it."""
+    from floodnet.geometry import backwater_depth
+    mine, node = scene(name)
+    idx = mine.node_index()
+    out = []
+    for p, q in zip(res["probes"], res["full-3D"]["discharge_m3s"]):
+        r = next(r for r in mine.roadways if r.id == p["roadway"])
+        a, b = mine.nodes[idx[r.from_node]], mine.nodes[idx[r.to_node]]
+        length = mine.roadway_length(r, idx)
+        plan = math.hypot(a.x - b.x, a.y - b.y)
+        fall = (a.z - b.z) if r.from_node == node else (b.z - a.z)
+        code, w, h, top = r.section.params
+        out.append(backwater_depth(code, w, h, top, r.manning_n, fall / length, q,
+                                   length * (1.0 - p["from_node_m"] / plan)))
+    return out
+
+
 def errors(res):
     ref = res["full-3D"]
     rows = []
@@ -403,19 +428,24 @@ def errors(res):
         d = np.array(r["depth_m"])
         d_ref = np.array(ref["depth_m"])
         err_d = float(np.nanmax(np.abs(d - d_ref) / d_ref))
-        rows.append((model, r, err_share, err_arr, err_d))
+        d_1d = np.array(res["steady_1d_depth_m"]) if "steady_1d_depth_m" in res else d * np.nan
+        err_1d = float(np.nanmax(np.abs(d - d_1d) / d_1d))
+        rows.append((model, r, err_share, err_arr, err_d, err_1d))
     return rows
 
 
 def report(out, png):
     lines = [f"| scene | model | wall s | split (share per outflow) | split error | arrival s | arrival error | "
-             f"depth m | depth error |", "|---|---|---|---|---|---|---|---|---|"]
+             f"depth m | depth error | depth against steady 1D |", "|---|---|---|---|---|---|---|---|---|---|"]
+    fmt = lambda a, f: " / ".join(f"{x:{f}}" for x in a)
     for name, res in out["scenes"].items():
-        for model, r, es, ea, ed in errors(res):
-            fmt = lambda a, f: " / ".join(f"{x:{f}}" for x in a)
+        res["steady_1d_depth_m"] = manning_depths(name, res)
+        for model, r, es, ea, ed, e1 in errors(res):
             lines.append(f"| {name} | {model} | {r['wall_s']:.3g} | {fmt(r['share'], '.3f')} | "
                          f"{'' if math.isnan(es) else f'{es:.3f}'} | {fmt(r['arrival_s'], '.1f')} | {ea:.1%} | "
-                         f"{fmt(r['depth_m'], '.3f')} | {ed:.1%} |")
+                         f"{fmt(r['depth_m'], '.3f')} | {ed:.1%} | {e1:.1%} |")
+        lines.append(f"| {name} | steady 1D (Manning n {scene(name)[0].roadways[0].manning_n:g}, full-3D's "
+                     f"discharges) | | | | | | {fmt(res['steady_1d_depth_m'], '.3f')} | | |")
     print("\n".join(lines))
     try:
         plot(out, png)
@@ -436,7 +466,7 @@ def plot(out, png):
     scene_marks = dict(zip(out["scenes"], "os^DvP"))
     fig, axes = plt.subplots(1, 2, figsize=(11, 5.2))
     for name, res in out["scenes"].items():
-        for model, r, es, ea, ed in errors(res):
+        for model, r, es, ea, ed, e1 in errors(res):
             if model == "full-3D":
                 continue
             for ax, e in zip(axes, (es, ed)):

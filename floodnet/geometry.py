@@ -15,7 +15,7 @@ import numpy as np
 
 from mines import sections
 
-from .network import BOX, CELL, SHAFT, STORAGE
+from .network import BOX, CELL, G, SHAFT, STORAGE
 
 _jit = nb.njit(cache=True)
 
@@ -167,6 +167,24 @@ def face_area_radius(shape, w, h, top, y):
 
 
 @_jit
+def critical_depth(shape, w, h, top, q):
+    """Depth (m) at which discharge q (m^3/s) is critical: q^2 T = g A^3 (capped at h)."""
+    if q <= 0.0:
+        return 0.0
+    lo = 0.0
+    hi = h
+    for _ in range(60):
+        y = 0.5 * (lo + hi)
+        A = sections.wetted_area(shape, w, h, top, y)
+        T = sections.top_width(shape, w, h, top, y)
+        if T <= 0.0 or G * A * A * A >= q * q * T:
+            hi = y
+        else:
+            lo = y
+    return 0.5 * (lo + hi)
+
+
+@_jit
 def critical_discharge(shape, w, h, top, energy):
     """Discharge (m^3/s) of critical flow at a brink with specific energy ``energy`` (m):
     the largest Q for that energy, found where y + A/(2T) = E. Full sections (a brink
@@ -291,3 +309,43 @@ def normal_depth(shape, w, h, top, manning_n, slope, q):
         else:
             hi = y
     return 0.5 * (lo + hi)
+
+
+def backwater_depth(shape, w, h, top, manning_n, slope, q, distance):
+    """Steady depth (m) of discharge q (m^3/s) at ``distance`` (m) upstream of a free
+    outfall at the end of a uniform roadway (floor slope, rise per metre positive downhill;
+    Manning n): the gradually-varied-flow equation dy/dx = (S0 - S_f) / (1 - Fr^2), with
+    S_f = n^2 Q^2 / (A^2 R^(4/3)) and Fr^2 = Q^2 T / (g A^3) as floodnet's momentum
+    equation has them, integrated upstream from the critical depth at the brink (the
+    outfall's control, as ``kernels.free_outfall_depth`` reads it). On a mild slope that is
+    the M2 drawdown curve, rising towards the normal depth; on a level floor the H2 curve.
+    Where the normal depth lies below the critical (a steep slope) the outfall controls
+    nothing upstream and the normal depth is returned. Integrated in y (x(y) is smooth at
+    the critical depth, where y(x) is vertical), by Simpson's rule in 2000 steps."""
+    if q <= 0.0:
+        return 0.0
+    yc = critical_depth(shape, w, h, top, q)
+    yn = normal_depth(shape, w, h, top, manning_n, slope, q) if slope > 0.0 else None
+    if yn is not None and yn <= yc:
+        return yn
+    y_top = yn if yn is not None else h
+
+    def dx_dy(y):
+        a, r = face_area_radius(shape, w, h, top, y)
+        t = sections.top_width(shape, w, h, top, y)
+        fr2 = q * q * t / (G * a ** 3)
+        sf = manning_n ** 2 * q * q / (a * a * r ** (4.0 / 3.0))
+        return (1.0 - fr2) / (sf - slope)    # the distance upstream per metre of depth
+
+    # x(y) grows without bound as y nears the normal depth: stop a hair short of it
+    y_end = yc + (y_top - yc) * (1.0 - 1e-9)
+    n = 2000
+    dy = (y_end - yc) / n
+    x, y = 0.0, yc
+    for _ in range(n):
+        # dx/dy depends on y alone: RK4 is Simpson's rule on each step
+        x1 = x + dy * (dx_dy(y) + 4.0 * dx_dy(y + 0.5 * dy) + dx_dy(y + dy)) / 6.0
+        if x1 >= distance:
+            return y + dy * (distance - x) / (x1 - x)
+        x, y = x1, y + dy
+    return y

@@ -30,7 +30,7 @@ import numpy as np
 from mines import sections
 from mines.model import hydrograph_volume
 
-from .geometry import critical_discharge, face_area_radius, surcharged_brink, volume_split
+from .geometry import critical_depth, critical_discharge, face_area_radius, surcharged_brink, volume_split
 from .network import BOX, CELL, FACE_SHAFT, FIXED, FREE, SHAFT, STORAGE
 
 G = 9.81
@@ -1344,24 +1344,6 @@ def _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, u
 
 
 @jit
-def critical_depth(shape, w, h, top, q):
-    """Depth (m) at which discharge q (m^3/s) is critical: q^2 T = g A^3 (capped at h)."""
-    if q <= 0.0:
-        return 0.0
-    lo = 0.0
-    hi = h
-    for _ in range(60):
-        y = 0.5 * (lo + hi)
-        A = sections.wetted_area(shape, w, h, top, y)
-        T = sections.top_width(shape, w, h, top, y)
-        if T <= 0.0 or G * A * A * A >= q * q * T:
-            hi = y
-        else:
-            lo = y
-    return 0.5 * (lo + hi)
-
-
-@jit
 def shaft_crest(shape, w, h, top):
     """Crest length (m) of water pouring into (or out of) a shaft: its perimeter."""
     p = sections.wetted_perimeter(shape, w, h, top, h + 1.0)
@@ -1433,9 +1415,12 @@ def node_water_depth(v, net, eta, V, Af, mode, Q):
       weighted by phi, how much of the floor's fall between that cell and the volume
       beyond it the surface follows (1 a stream, 0 a pool: ``stream_fraction``), and
       the pool depth by 1 - phi; so water at rest reads its level, a stream its depth,
-      and the depth is continuous as one turns into the other. (Not through a roadway
-      too short for a cell of its own.)
+      and the depth is continuous as one turns into the other.
 
+    A roadway too short for a cell of its own joins two nodes' water and carries no
+    stream of its own: it gives no leaving stream, and its face's depth (the far node's
+    level over its invert) counts as an arriving stream only where this node's water
+    ponds below its floor.
     Shafts and roadways that end over a step (``fdrop``) count for neither: what falls
     down them lands in the node's pool.
     At a free outfall, the control depth of the outflow."""
@@ -1455,12 +1440,16 @@ def node_water_depth(v, net, eta, V, Af, mode, Q):
             continue
         forward = fL[f] == v
         leaving = Q[f] > 0.0 if forward else Q[f] < 0.0
+        D = fR[f] if forward else fL[f]
         if not leaving:
-            if Af[f] > sections.wetted_area(fshape[f], fw[f], fh[f], ftop[f], d):
+            # a face between two nodes (a roadway too short for a cell of its own) carries
+            # the far node's level over its invert, not a stream here: it stands in only
+            # where this node's water ponds below its floor
+            if (D >= len(net[5]) or eta[v] < z) and \
+                    Af[f] > sections.wetted_area(fshape[f], fw[f], fh[f], ftop[f], d):
                 y = sections.depth_from_area(fshape[f], fw[f], fh[f], ftop[f], Af[f])
                 d = max(d, min(y, fz[f] + y - z))
             continue
-        D = fR[f] if forward else fL[f]
         if D < len(net[5]):
             # a roadway too short for a cell of its own ends in another node's water
             continue

@@ -83,6 +83,56 @@ def test_steady_uniform_flow_has_manning_normal_depth():
     assert abs(fm.Q[f_mid] - q) <= 1e-3 * q
 
 
+def test_the_backwater_reference_is_critical_at_the_brink_and_normal_far_upstream():
+    # floodnet.geometry.backwater_depth, the steady 1D reference of benchmarks/hybrid_study.py:
+    # 1 m3/s in a 3.6 m rectangle, n = 0.03. At the brink the critical depth (q^2 = g y^3 per
+    # unit width); far up a mild slope the normal depth (to 0.1 %: the M2 curve approaches it
+    # exponentially); on a steep slope the outfall controls nothing upstream: normal depth
+    from floodnet.geometry import backwater_depth, normal_depth
+    from mines import sections
+    R = sections.RECTANGLE
+    q, w = 1.0, 3.6
+    yc = (q * q / (9.81 * w * w)) ** (1.0 / 3.0)
+    assert backwater_depth(R, w, 3.0, 0.0, 0.03, 0.002, q, 0.0) == pytest.approx(yc, rel=1e-6)
+    yn = normal_depth(R, w, 3.0, 0.0, 0.03, 0.002, q)
+    assert backwater_depth(R, w, 3.0, 0.0, 0.03, 0.002, q, 2000.0) == pytest.approx(yn, rel=1e-3)
+    profile = [backwater_depth(R, w, 3.0, 0.0, 0.03, 0.002, q, x) for x in (1.0, 5.0, 20.0, 100.0)]
+    assert all(yc < a < b < yn for a, b in zip(profile, profile[1:]))
+    yn_steep = normal_depth(R, w, 3.0, 0.0, 0.03, 0.05, q)
+    assert yn_steep < yc
+    assert backwater_depth(R, w, 3.0, 0.0, 0.03, 0.05, q, 10.0) == yn_steep
+
+
+@pytest.mark.parametrize("slope", [0.0, 0.002, 0.005])
+def test_steady_drawdown_to_a_free_outfall_converges_to_the_backwater_curve(slope):
+    # 1 m3/s down 100 m (60 m when level) of a 3.6 m roadway to a free outfall, n = 0.03: the
+    # cells' mean depths at 5, 20 and 40 m from the outfall against the gradually-varied-flow
+    # profile from the critical depth at the brink. Measured at 0.2 %: 1 m cells -0.8 / +2.4 /
+    # +2.1 %, 5 m cells -30 / -4.8 / -1.0 % (the drawdown in the last 5 m is one cell). 3 %:
+    # floodnet's converged profile stands up to 2.6 % above the textbook one over the roadway
+    # (level floor, 1 m cells); the 5 m error at 5 m cells must shrink to that under refinement
+    from floodnet.geometry import backwater_depth
+    from mines import sections
+    length = 60.0 if slope == 0.0 else 100.0
+
+    def depths(dx):
+        m = straight(length=length, slope=slope, width=3.6, height=3.0, n=0.03, inflow=1.0, outlet=True)
+        fm = FloodModel(m, Scenario(duration=1200.0, report_interval=1200.0), Settings(dx=dx))
+        fm.advance_to(1200.0)
+        net = fm.net
+        n = int(net.r_ncell[0])
+        seg = length / (n + 1)
+        y = fm.V[net.n_nodes:net.n_nodes + n] / (seg * 3.6)
+        return np.interp([length - d for d in (5.0, 20.0, 40.0)], np.arange(1, n + 1) * seg, y)
+
+    exact = np.array([backwater_depth(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.03, slope, 1.0, d)
+                      for d in (5.0, 20.0, 40.0)])
+    fine = depths(1.0)
+    coarse = depths(5.0)
+    assert np.all(np.abs(fine / exact - 1.0) < 0.03), fine / exact - 1.0
+    assert abs(coarse[0] / exact[0] - 1.0) > 5 * abs(fine[0] / exact[0] - 1.0), (coarse[0], fine[0], exact[0])
+
+
 def test_filling_dip_follows_its_exact_volume_level_relation():
     # a dead-end dip (no outlet) filled in four 10-minute pulses of 0.05 m3/s, each
     # followed by 10 minutes without inflow, so that at the end of each pause the water
