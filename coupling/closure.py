@@ -348,7 +348,7 @@ def design_downstream(mine, piece, q: float) -> dict:
     adverse floor), as (depth m, speed m/s) per roadway -- the first measurement's
     conditions, before the network has any water there."""
     from floodnet.geometry import face_area_radius, normal_depth
-    from floodnet.kernels import critical_depth
+    from floodnet.geometry import critical_depth
 
     outs = piece.outflow_stubs
     roads = {r.id: r for r in mine.roadways}

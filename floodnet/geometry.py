@@ -318,7 +318,8 @@ def backwater_depth(shape, w, h, top, manning_n, slope, q, distance):
     S_f = n^2 Q^2 / (A^2 R^(4/3)) and Fr^2 = Q^2 T / (g A^3) as floodnet's momentum
     equation has them, integrated upstream from the critical depth at the brink (the
     outfall's control, as ``kernels.free_outfall_depth`` reads it). On a mild slope that is
-    the M2 drawdown curve, rising towards the normal depth; on a level floor the H2 curve.
+    the M2 drawdown curve, rising towards the normal depth; on a level floor the H2 curve,
+    on an adverse one the A2 curve (both rising without bound, up to the roof).
     Where the normal depth lies below the critical (a steep slope) the outfall controls
     nothing upstream and the normal depth is returned. Integrated in y (x(y) is smooth at
     the critical depth, where y(x) is vertical), by Simpson's rule in 2000 steps."""
@@ -326,8 +327,10 @@ def backwater_depth(shape, w, h, top, manning_n, slope, q, distance):
         return 0.0
     yc = critical_depth(shape, w, h, top, q)
     yn = normal_depth(shape, w, h, top, manning_n, slope, q) if slope > 0.0 else None
-    if yn is not None and yn <= yc:
+    if yn is not None and yn <= yc * (1.0 + 1e-9):
         return yn
+    if distance <= 0.0:
+        return yc
     y_top = yn if yn is not None else h
 
     def dx_dy(y):
@@ -335,7 +338,8 @@ def backwater_depth(shape, w, h, top, manning_n, slope, q, distance):
         t = sections.top_width(shape, w, h, top, y)
         fr2 = q * q * t / (G * a ** 3)
         sf = manning_n ** 2 * q * q / (a * a * r ** (4.0 / 3.0))
-        return (1.0 - fr2) / (sf - slope)    # the distance upstream per metre of depth
+        # the distance upstream per metre of depth; unbounded where friction balances the slope
+        return (1.0 - fr2) / (sf - slope) if sf > slope else math.inf
 
     # x(y) grows without bound as y nears the normal depth: stop a hair short of it
     y_end = yc + (y_top - yc) * (1.0 - 1e-9)

@@ -1380,14 +1380,16 @@ def free_outfall_depth(v, net, Q):
 def _volume_surface(u, net, eta, V, Q, fshape_f, fw_f, fh_f, ftop_f):
     """(depth m, surface m, floor m) of the water in volume u as a stream sees it: a
     cell's mean depth (its volume over its length, as a section depth of the roadway's
-    section) over the floor at its centre; a node's water over its floor (a free
-    outfall's control depth, a fixed outlet's level)."""
+    section), its level and the floor at its centre; a node's water over its floor (a
+    free outfall's control depth, a fixed outlet's level). Levels, not floor plus depth,
+    so that still water is level whatever the section and wherever it stands over a
+    roof."""
     vkind = net[0][0]
     if u >= len(net[5]):
         p = net[0][2][u]
         zc = 0.5 * (net[0][5][p] + net[0][6][p])
         y = sections.depth_from_area(fshape_f, fw_f, fh_f, ftop_f, V[u] / net[0][7][p]) if V[u] > 0.0 else 0.0
-        return y, zc + y, zc
+        return y, eta[u] if V[u] > 0.0 else zc, zc
     z = net[5][u]
     if vkind[u] == FREE:
         y = free_outfall_depth(u, net, Q)
@@ -1413,9 +1415,10 @@ def node_water_depth(v, net, eta, V, Af, mode, Q):
       than its surface stands over the node's floor (a pool rising up a slope);
     * each stream leaving down a roadway: the mean depth of the cell it runs into,
       weighted by phi, how much of the floor's fall between that cell and the volume
-      beyond it the surface follows (1 a stream, 0 a pool: ``stream_fraction``), and
-      the pool depth by 1 - phi; so water at rest reads its level, a stream its depth,
-      and the depth is continuous as one turns into the other.
+      beyond it the surface (the volumes' levels) follows (1 a stream, 0 a pool:
+      ``stream_fraction``; beyond a one-cell roadway, the floor of its own end, on a
+      step if it has one), and the pool depth by 1 - phi; so water at rest reads its
+      level, a stream its depth, and the depth is continuous as one turns into the other.
 
     A roadway too short for a cell of its own joins two nodes' water and carries no
     stream of its own: it gives no leaving stream, and its face's depth (the far node's
@@ -1456,8 +1459,15 @@ def node_water_depth(v, net, eta, V, Af, mode, Q):
         yD, sD, zD = _volume_surface(D, net, eta, V, Q, fshape[f], fw[f], fh[f], ftop[f])
         if yD <= d:
             continue
-        DD = fR[f + 1] if forward else fL[f - 1]
+        f2 = f + 1 if forward else f - 1
+        DD = fR[f2] if forward else fL[f2]
         yDD, sDD, zDD = _volume_surface(DD, net, eta, V, Q, fshape[f], fw[f], fh[f], ftop[f])
+        if DD < len(net[5]):
+            # the roadway's own end, which may stand on a step above the node's floor:
+            # water pooled below the step does not reach the stream
+            zDD = 2.0 * fz[f2] - zD
+            if sDD < zDD:
+                sDD = zDD
         phi = stream_fraction(sD - sDD, zD - zDD)
         d = max(d, pool + phi * (yD - pool))
     return d

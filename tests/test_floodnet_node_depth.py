@@ -112,3 +112,41 @@ def test_water_at_rest_over_a_slope_node_reads_its_level(filling_pool):
     assert 0.15 < d < 0.3, "60 m^3 stand 0.22 m over M's floor"
     level = model.node_level()
     assert level[idx["M"]] == pytest.approx(level[idx["B"]], abs=1e-4)
+
+
+@pytest.mark.parametrize("slope, pool", [(0.15, 0.05), (0.15, 0.5), (0.30, 0.05), (0.10, 2.0)])
+def test_still_water_over_a_drowned_incline_reads_its_level_with_a_trickle_leaving(slope, pool):
+    # a pool standing over M, halfway down a 120 m incline whose lower cells stand over their
+    # roofs. A trickle leaving M downhill must not make it read as a stream: the cells' surface is
+    # their level, not floor plus a depth capped at the roof (which read a 0.05 m pool on a 15 %
+    # incline as 0.72 m). Rounding: the trickle is the only thing not at rest
+    m = Mine(name="incline")
+    m.nodes = [Node("A", 0.0, 0.0, 0.0), Node("M", 60.0, 0.0, -60.0 * slope), Node("B", 120.0, 0.0, -120.0 * slope)]
+    m.roadways = [Roadway("R1", "A", "M", RECT, manning_n=N_ROCK), Roadway("R2", "M", "B", RECT, manning_n=N_ROCK)]
+    model = FloodModel(m, Scenario(duration=1.0, report_interval=1.0), Settings(dx=12.0))
+    iM = m.node_index()["M"]
+    model.set_levels(np.arange(model.net.n_volumes), m.nodes[iM].z + pool)
+    model.advance_to(1.0)
+    f = int(model.net.r_face0[1])              # R2's first face, leaving M downhill
+    assert model.net.fL[f] == iM
+    model.Q[f] = 1e-6
+    assert model.node_depth()[iM] == pytest.approx(pool, abs=1e-9)
+
+
+def test_a_pool_below_a_step_at_the_far_end_does_not_drown_the_stream_above_it():
+    # a 24 m roadway at 2 % (one cell at 12 m cells) ends 2 m above the floor of a chamber; the
+    # chamber's pool, still below the step, cannot reach the stream, so the dead end A reads the
+    # stream's depth in the cell below it (a pool 1.5 m deep in the chamber had cut the reading
+    # from 0.13 to 0.05 m, measured from the chamber's floor instead of the roadway's end)
+    m = Mine(name="step")
+    m.nodes = [Node("A", 0.0, 0.0, 0.0), Node("B", 24.0, 0.0, -0.48 - 2.0, area=20.0)]
+    m.roadways = [Roadway("R", "A", "B", RECT, manning_n=N_ROCK, offset_to=2.0)]
+    m.inrushes = [Inrush("A", Hydrograph("constant", rate=Q))]
+    model = FloodModel(m, Scenario(duration=60.0, report_interval=60.0), Settings(dx=12.0))
+    model.advance_to(60.0)
+    net = model.net
+    iB = m.node_index()["B"]
+    assert 1.0 < model.eta[iB] - net.node_z[iB] < 2.0, "the chamber's pool must stand below the step"
+    cell = net.n_nodes                          # the roadway's one cell
+    y_cell = model.V[cell] / (net.plen[net.vp0[cell]] * 3.6)
+    assert model.node_depth()[0] == pytest.approx(y_cell, rel=0.02)
