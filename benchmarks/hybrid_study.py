@@ -36,6 +36,7 @@ it says how far each one, full-3D included, is from what the roughness implies.
 
     python benchmarks/hybrid_study.py [--dx 0.25] [--duration 50] [--scenes tee fork inrush]
         [--only-hybrid]     (rerun the online hybrid rows only, the rest kept from --out)
+        [--refine DX]       (only full-3D again at a finer DX, a refined reference kept in --out)
 
 prints a table and writes docs/hybrid_study.json and docs/hybrid_study.png.
 """
@@ -321,7 +322,22 @@ def main():
                     help="rerun only the online hybrid rows; every other row is reused from --out")
     ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
                     help="only combine earlier results (scenes from each file) into --out and report them")
+    ap.add_argument("--refine", type=float, default=None, metavar="DX",
+                    help="only run full-3D again at this finer spacing (m) for --scenes, kept in --out beside "
+                         "the study's rows as a refined reference (16 x the cost per halving)")
     args = ap.parse_args()
+    if args.refine:
+        out = json.loads(Path(args.out).read_text())
+        for name in args.scenes:
+            mine, node = scene(name)
+            points, _ = probe_points(mine, node)
+            r = run_full3d(mine, node, points, args.duration, args.refine)
+            r.update(load=load_average(), machine=machine_facts(), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+            out["scenes"][name][f"refined full-3D, dx {args.refine:g}"] = r
+            print(f"{name}: full-3D at dx {args.refine:g}:", r, flush=True)
+            _save(out, args.out)
+        report(out, Path(args.out).with_suffix(".png"))
+        return
     if args.merge:
         out = None
         for f in args.merge:
@@ -447,6 +463,18 @@ def report(out, png):
         lines.append(f"| {name} | steady 1D (Manning n {scene(name)[0].roadways[0].manning_n:g}, full-3D's "
                      f"discharges) | | | | | | {fmt(res['steady_1d_depth_m'], '.3f')} | | |")
     print("\n".join(lines))
+    # a refined full-3D reference, where one was run (--refine): the study's rows against it
+    for name, res in out["scenes"].items():
+        for key in [k for k in res if k.startswith("refined full-3D")]:
+            ref = res[key]
+            print(f"\n{name}, against {key} (wall {ref['wall_s']:.0f} s, {ref['particles']} particles; "
+                  f"depth {fmt(ref['depth_m'], '.3f')} m, arrival {fmt(ref['arrival_s'], '.1f')} s):")
+            for model in ("network dx 5", "hybrid", "closure", "full-3D"):
+                r = res[model]
+                ed = float(np.nanmax(np.abs(np.array(r["depth_m"]) - ref["depth_m"]) / np.array(ref["depth_m"])))
+                ea = float(np.nanmax(np.abs(np.array(r["arrival_s"]) - ref["arrival_s"]) / np.array(ref["arrival_s"])))
+                print(f"  {model}: depth {fmt(r['depth_m'], '.3f')} m ({ed:.1%}), arrival "
+                      f"{fmt(r['arrival_s'], '.1f')} s ({ea:.1%}), wall {r['wall_s']:.3g} s")
     try:
         plot(out, png)
     except Exception as e:  # noqa: BLE001 -- the table is the result; a plot failure is reported
