@@ -315,8 +315,8 @@ def backwater_depth(shape, w, h, top, manning_n, slope, q, distance):
     """Steady depth (m) of discharge q (m^3/s) at ``distance`` (m) upstream of a free
     outfall at the end of a uniform roadway (floor slope, rise per metre positive downhill;
     Manning n): the gradually-varied-flow equation dy/dx = (S0 - S_f) / (1 - Fr^2), with
-    S_f = n^2 Q^2 / (A^2 R^(4/3)) and Fr^2 = Q^2 T / (g A^3) as floodnet's momentum
-    equation has them, integrated upstream from the critical depth at the brink (the
+    floodnet's friction slope S_f = n^2 Q^2 / (A^2 R^(4/3)) and Fr^2 = Q^2 T / (g A^3),
+    integrated upstream from the critical depth at the brink (the
     outfall's control, as ``kernels.free_outfall_depth`` reads it). On a mild slope that is
     the M2 drawdown curve, rising towards the normal depth; on a level floor the H2 curve,
     on an adverse one the A2 curve (both rising without bound, up to the roof).
