@@ -202,12 +202,89 @@ def critical_discharge(shape, w, h, top, energy):
             hi = y
         else:
             lo = y
-    y = lo
+    return critical_flow(shape, w, h, top, lo)
+
+
+@_jit
+def critical_flow(shape, w, h, top, y):
+    """Discharge (m^3/s) for which depth y (m) is critical: Q = A sqrt(g A / T)."""
+    if y <= 0.0:
+        return 0.0
     A = sections.wetted_area(shape, w, h, top, y)
     T = sections.top_width(shape, w, h, top, y)
     if T <= 0.0 or A <= 0.0:
         return 0.0
-    return A * math.sqrt(9.81 * A / T)
+    return A * math.sqrt(G * A / T)
+
+
+@_jit
+def friction_slope(manning_n, q, area, radius):
+    """Manning's friction slope S_f = n^2 Q^2 / (A^2 R^(4/3)) of discharge q (m^3/s)
+    through flow area ``area`` (m^2) of hydraulic radius ``radius`` (m)."""
+    return manning_n * manning_n * q * q / (area * area * radius ** (4.0 / 3.0))
+
+
+# where along the last reach friction is taken, as a share of the way from the approaching
+# depth down to the critical one: near the brink the surface falls like sqrt(distance), so
+# most of the reach runs near the approaching depth (see brink_discharge)
+BRINK_FRICTION_SHARE = 0.25
+
+
+@_jit
+def _brink_residual(shape, w, h, top, manning_n, depth, head, reach, yc):
+    """Energy at the approach less friction over the reach less the critical energy at the
+    brink, for critical depth yc there (m): zero where the discharge is the brink's."""
+    q = critical_flow(shape, w, h, top, yc)
+    a_c = sections.wetted_area(shape, w, h, top, depth)
+    y_rep = (1.0 - BRINK_FRICTION_SHARE) * depth + BRINK_FRICTION_SHARE * yc
+    a_f, r_f = face_area_radius(shape, w, h, top, y_rep)
+    e_brink = yc + 0.5 * sections.wetted_area(shape, w, h, top, yc) / sections.top_width(shape, w, h, top, yc)
+    return head + q * q / (2.0 * G * a_c * a_c) - reach * friction_slope(manning_n, q, a_f, r_f) - e_brink
+
+
+@_jit
+def brink_discharge(shape, w, h, top, manning_n, depth, head, reach):
+    """``(Q m^3/s, dQ/dhead m^2/s)`` of water running off a free brink ``reach`` m
+    downstream of where it is ``depth`` m deep with its surface ``head`` m above the brink's
+    floor: the discharge whose critical depth yc at the brink closes the energy equation
+    over the reach (Chow 1959, the gradually varied flow's direct step over one reach),
+
+        head + Q^2 / (2 g A(depth)^2) - reach S_f(Q, y_f) = yc + A(yc) / (2 T(yc)),
+        Q = A(yc) sqrt(g A(yc) / T(yc)),
+
+    friction at y_f = depth - BRINK_FRICTION_SHARE (depth - yc). Against the exact
+    drawdown curve (``backwater_depth``), the approaching depth this implies is within
+    -5.7 / +3.4 % (rms 1.4 %) for 0.2-5 m^3/s in 3-4 m rectangular, arched and circular
+    roadways on floors from -0.2 to +0.6 % and reaches of 1-12 m (-8.7 / +7.1 % at 30 m),
+    within -12 / +10 % for films of 0.02 m^3/s (tests/test_floodnet_analytic.py).
+
+    Returns Q = -1 where the floor falls to the brink at least as steeply as the friction
+    of critical flow at ``depth`` (the approaching water is supercritical: the brink
+    controls nothing upstream and the caller passes the approaching flow)."""
+    if head <= 0.0 or depth <= 0.0:
+        return 0.0, 0.0
+    y_hi = min(depth, h)
+    if _brink_residual(shape, w, h, top, manning_n, depth, head, reach, y_hi) >= 0.0:
+        return -1.0, 0.0
+    lo, hi = 0.0, y_hi
+    # the residual falls as yc rises (the critical energy grows faster than the approach's
+    # velocity head below the approaching depth): one root, bisection is robust
+    for _ in range(50):
+        y = 0.5 * (lo + hi)
+        if _brink_residual(shape, w, h, top, manning_n, depth, head, reach, y) > 0.0:
+            lo = y
+        else:
+            hi = y
+    yc = 0.5 * (lo + hi)
+    q = critical_flow(shape, w, h, top, yc)
+    # dQ/dhead = (dQ/dyc) / (-d residual / dyc), the residual rising one for one with head
+    eps = 1e-6 * max(yc, 1e-3)
+    y0 = max(yc - eps, 0.5 * yc)
+    y1 = min(yc + eps, y_hi)
+    dq = critical_flow(shape, w, h, top, y1) - critical_flow(shape, w, h, top, y0)
+    dr = (_brink_residual(shape, w, h, top, manning_n, depth, head, reach, y1)
+          - _brink_residual(shape, w, h, top, manning_n, depth, head, reach, y0))
+    return q, (dq / -dr if dr < 0.0 else 0.0)
 
 
 @_jit
@@ -337,7 +414,7 @@ def backwater_depth(shape, w, h, top, manning_n, slope, q, distance):
         a, r = face_area_radius(shape, w, h, top, y)
         t = sections.top_width(shape, w, h, top, y)
         fr2 = q * q * t / (G * a ** 3)
-        sf = manning_n ** 2 * q * q / (a * a * r ** (4.0 / 3.0))
+        sf = friction_slope(manning_n, q, a, r)
         # the distance upstream per metre of depth; unbounded where friction balances the slope
         return (1.0 - fr2) / (sf - slope) if sf > slope else math.inf
 

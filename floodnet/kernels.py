@@ -30,7 +30,8 @@ import numpy as np
 from mines import sections
 from mines.model import hydrograph_volume
 
-from .geometry import critical_depth, critical_discharge, face_area_radius, surcharged_brink, volume_split
+from .geometry import (brink_discharge, critical_depth, critical_discharge, critical_flow, face_area_radius,
+                       surcharged_brink, volume_split)
 from .network import BOX, CELL, FACE_SHAFT, FIXED, FREE, SHAFT, STORAGE
 
 G = 9.81
@@ -280,6 +281,50 @@ def limited_face_depth(f, up, yu, froad, fz, r_cell0, r_ncell, r_face0, r_from, 
     return tvd_face_depth(yu, ymean[L], yuu, limiter)
 
 
+@nb.njit(cache=True)
+def _outfall_from_cell(f, up, sgn, A, Rh, net, eta, Q, ymean):
+    """Mode-3 geometry of the face where a roadway cell runs out to a free outfall.
+
+    The brink is the roadway's end, a whole segment (fdx) beyond the cell's centre: the
+    face itself sits half-way. Taking critical flow at the cell's own energy put the critical
+    depth at the centre, and a 5 m cell 5 m above the outfall 30 % under the drawdown curve
+    (tests/test_floodnet_analytic.py): the energy equation over the segment
+    (geometry.brink_discharge) puts it at the brink instead. Above the face's roof the
+    roadway leaves full (geometry.surcharged_brink), from the free rule's discharge at the
+    roof, so that the two meet."""
+    (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
+    vbed = net[7]
+    shp = fshape[f]
+    w = fw[f]
+    h = fh[f]
+    top = ftop[f]
+    roof = fz[f] + h
+    # the roadway's end floor: the bed is linear, the face half-way from the centre to it
+    zb = 2.0 * fz[f] - vbed[up]
+    depth = min(ymean[up], h)
+    # the stream's surface at the centre (a pool's level lies below it where the cell's fall
+    # exceeds the depth), or the pool's where that is higher (water ponded at a brink uphill)
+    head = max(min(eta[up], roof), min(vbed[up] + depth, roof)) - zb
+    if head <= H_EPS or depth <= H_EPS:
+        return 0, 0.0, 0.0, 0.0, 0.0, 0.0
+    q, dq = brink_discharge(shp, w, h, top, fn[f], depth, head, fdx[f])
+    if q < 0.0:
+        # supercritical approach: the brink passes what arrives (the inflow face's
+        # discharge), at least critical flow at the cell's depth, where the two rules meet
+        f_in = f - 1 if sgn > 0.0 else f + 1
+        q_in = max(sgn * Q[f_in], 0.0)
+        q = critical_flow(shp, w, h, top, depth)
+        dq = 1.5 * q / depth
+        if q_in > q:
+            q = q_in
+            dq = q_in * sections.top_width(shp, w, h, top, depth) / sections.wetted_area(shp, w, h, top, depth)
+    if eta[up] > roof:
+        a_full = sections.full_area(shp, w, h, top)
+        qp, dqp = surcharged_brink(q, a_full, eta[up] - roof)
+        return 3, sgn, a_full, Rh, dqp, sgn * qp
+    return 3, sgn, A, Rh, dq, sgn * q
+
+
 @nb.njit(cache=True, inline='always')
 def _face_geometry(f, net, eta, Q, ymean, limiter):
     """Upwind face depth and flow geometry at time level n.
@@ -353,6 +398,8 @@ def _face_geometry(f, net, eta, Q, ymean, limiter):
         y = min(y_up, h)
         if y <= H_EPS:
             return 0, 0.0, 0.0, 0.0, 0.0, 0.0
+        if vkind[up] == CELL:
+            return _outfall_from_cell(f, up, sgn, A, Rh, net, eta, Q, ymean)
         u = q / A
         E = min(y + u * u / (2.0 * G), 1.5 * y)
         qc = critical_discharge(shp, w, h, top, E)
@@ -500,8 +547,9 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             Af[f] = A
             if m == 1:
                 u = uf[f]
-                # the speed this face is heading for: its own, or the Manning speed under
-                # the present level gradient (a face just wetted starts from rest)
+                # the speed this face may reach in the step, for the time step: its own, or
+                # the Manning speed under the present level gradient (a face just wetted
+                # starts from rest); friction has its own estimate (_momentum_coefficients)
                 au = max(abs(u), _manning_speed(fn[f], Rh, abs(eta[fL[f]] - eta[fR[f]]) / fdx[f]))
                 upred[f] = au
                 if au > 0.0 and courant * fdx[f] / au < dt:
@@ -555,7 +603,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
                 if mode[f] == 0:
                     cf[f] = 0.0
             elif mode[f] == 1:
-                _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, upred, cf, df, advect)
+                _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, cf, df, advect)
 
     # --- sources: inrush volumes over [t, t + dt], pumps
     # (only source nodes ever hold a source: the passes over every node that dry parts of
@@ -658,7 +706,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             f0 = r_face0[rd]
             for f in range(f0, f0 + r_ncell[rd] + 1):
                 if mode[f] == 1:
-                    _momentum_coefficients(f, rd, f0, r_ncell[rd], dt, net, Q, uf, Af, sgnf, eta, ymean, upred, cf, df,
+                    _momentum_coefficients(f, rd, f0, r_ncell[rd], dt, net, Q, uf, Af, sgnf, eta, ymean, cf, df,
                                            advect)
 
     # --- positivity: explicit outflows from a volume cannot exceed what it holds
@@ -1290,7 +1338,7 @@ def _manning_speed(n, R, slope):
 
 
 @jit
-def _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, upred, cf, df, advect):
+def _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, cf, df, advect):
     """c_f and d_f of a normal face: Q^{n+1} = c_f - d_f (eta_R - eta_L)^{n+1}."""
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
     j = f - f0
@@ -1325,20 +1373,26 @@ def _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, u
         if abs(ua) > umax:
             ua = math.copysign(umax, ua)
     fu = A * ua
-    # friction linearised about the predicted speed: |u^n| in established flow, the
-    # Manning speed where the flow is starting (a frictionless start-up would drain
-    # a freshly wetted cell in one step)
-    au = upred[f]
     if fkind[f] == FACE_SHAFT:
         Rh = sections.hydraulic_radius(fshape[f], fw[f], fh[f], ftop[f], fh[f] + 1.0)
     else:
         up = fL[f] if sgnf[f] > 0.0 else fR[f]
         yf = upwind_depth(f, up, net, eta, ymean)
         Rh = sections.hydraulic_radius(fshape[f], fw[f], fh[f], ftop[f], yf)
-    gam = 0.0
+    # friction (and the face's loss) per unit speed, k |u| u, linearised about the speed the
+    # face reaches this step under the present level gradient: the root of
+    # |u| (1 + k |u|) = |u_a + g dt S| (friction implicit in the speed). A face starting from
+    # rest gets its friction at once (a frictionless start would drain a freshly wetted cell
+    # in one step); flow that is established gets k |u| u exactly. The Manning speed of the
+    # level gradient, used before, ignores the acceleration: where a drawdown speeds the
+    # water up it over-counted friction, and the drawdown to a free outfall stood 5 % high
+    # at 0.25 m cells (tests/test_floodnet_analytic.py)
+    k = dt * floss[f] / (2.0 * fdx[f])
     if Rh > 0.0:
-        gam = dt * G * fn[f] * fn[f] * au / Rh ** (4.0 / 3.0)
-    gam += dt * floss[f] * au / (2.0 * fdx[f])
+        k += dt * G * fn[f] * fn[f] / Rh ** (4.0 / 3.0)
+    b = abs(ua + G * dt * (eta[fL[f]] - eta[fR[f]]) / fdx[f])
+    au = 2.0 * b / (1.0 + math.sqrt(1.0 + 4.0 * k * b))
+    gam = k * au
     cf[f] = fu / (1.0 + gam)
     df[f] = G * dt * A / (fdx[f] * (1.0 + gam))
 
@@ -1448,9 +1502,12 @@ def node_water_depth(v, net, eta, V, Af, mode, Q):
             # a face between two nodes (a roadway too short for a cell of its own) carries
             # the far node's level over its invert, not a stream here: it stands in only
             # where this node's water ponds below its floor
-            if (D >= len(net[5]) or eta[v] < z) and \
-                    Af[f] > sections.wetted_area(fshape[f], fw[f], fh[f], ftop[f], d):
-                y = sections.depth_from_area(fshape[f], fw[f], fh[f], ftop[f], Af[f])
+            if D >= len(net[5]) or eta[v] < z:
+                # the face's (limited) flow depth of the step, but no more than the water
+                # upwind stands over its invert now: Af is the area at the step's start,
+                # 2.8 cm high after a 100 s step of a pump drawing a full 3 m roadway down
+                # (tests/test_floodnet_analytic.py)
+                y = min(sections.depth_from_area(fshape[f], fw[f], fh[f], ftop[f], Af[f]), max(eta[D] - fz[f], 0.0))
                 d = max(d, min(y, fz[f] + y - z))
             continue
         if D < len(net[5]):

@@ -107,30 +107,81 @@ def test_the_backwater_reference_is_critical_at_the_brink_and_normal_far_upstrea
 def test_steady_drawdown_to_a_free_outfall_converges_to_the_backwater_curve(slope):
     # 1 m3/s down 100 m (60 m when level) of a 3.6 m roadway to a free outfall, n = 0.03: the
     # cells' mean depths at 5, 20 and 40 m from the outfall against the gradually-varied-flow
-    # profile from the critical depth at the brink. Measured at 0.2 %: 1 m cells -0.8 / +2.4 /
-    # +2.1 %, 5 m cells -30 / -4.8 / -1.0 % (the drawdown in the last 5 m is one cell). 3 %:
-    # floodnet's converged profile stands up to 2.6 % above the textbook one over the roadway
-    # (level floor, 1 m cells); the 5 m error at 5 m cells must shrink to that under refinement
+    # profile from the critical depth at the brink. Measured (level floor / 0.2 % / 0.5 %) at
+    # 5 m above the outfall: 5 m cells -1.4 / -1.1 / -0.7 %, 1 m cells -1.4 / -1.3 / -1.2 %,
+    # 0.25 m cells -0.8 / -0.7 / -0.6 %; no point is off by more than 2.0 % at 5 m cells.
+    # Before the brink's energy equation (geometry.brink_discharge) the 5 m cells read -30 %
+    # at 5 m (critical depth at the last cell's centre), and before friction was linearised
+    # about the speed reached (kernels._momentum_coefficients) the profile drifted up to +5 %
+    # as the cells were refined. 2.5 % at 5 m cells and 1.5 % at 1 m cells bound those
+    # measurements with room for rounding; the error must shrink from 1 m to 0.25 m cells
     from floodnet.geometry import backwater_depth
     from mines import sections
     length = 60.0 if slope == 0.0 else 100.0
 
-    def depths(dx):
+    def errors(dx):
         m = straight(length=length, slope=slope, width=3.6, height=3.0, n=0.03, inflow=1.0, outlet=True)
         fm = FloodModel(m, Scenario(duration=1200.0, report_interval=1200.0), Settings(dx=dx))
         fm.advance_to(1200.0)
+        assert abs(fm.mass_balance_error()) <= 1e-10 * fm.inflow_volume
         net = fm.net
         n = int(net.r_ncell[0])
         seg = length / (n + 1)
         y = fm.V[net.n_nodes:net.n_nodes + n] / (seg * 3.6)
-        return np.interp([length - d for d in (5.0, 20.0, 40.0)], np.arange(1, n + 1) * seg, y)
+        got = np.interp([length - d for d in (5.0, 20.0, 40.0)], np.arange(1, n + 1) * seg, y)
+        exact = np.array([backwater_depth(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.03, slope, 1.0, d)
+                          for d in (5.0, 20.0, 40.0)])
+        return got / exact - 1.0
 
-    exact = np.array([backwater_depth(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.03, slope, 1.0, d)
-                      for d in (5.0, 20.0, 40.0)])
-    fine = depths(1.0)
-    coarse = depths(5.0)
-    assert np.all(np.abs(fine / exact - 1.0) < 0.03), fine / exact - 1.0
-    assert abs(coarse[0] / exact[0] - 1.0) > 5 * abs(fine[0] / exact[0] - 1.0), (coarse[0], fine[0], exact[0])
+    coarse, fine, finest = errors(5.0), errors(1.0), errors(0.25)
+    assert np.all(np.abs(coarse) < 0.025), coarse
+    assert np.all(np.abs(fine) < 0.015), fine
+    assert abs(finest[0]) < abs(fine[0]), (finest, fine)
+
+
+@pytest.mark.parametrize("q", [0.02, 0.2, 1.0, 5.0])
+def test_the_brink_rule_puts_the_approaching_water_on_the_drawdown_curve(q):
+    # geometry.brink_discharge at the face of a roadway's last cell: where the water a reach
+    # upstream of a free brink stands at the exact gradually-varied-flow depth (the brink
+    # critical), the rule must pass about q. Measured as the approaching depth at which it
+    # passes exactly q, against the exact one, over rectangular, arched and circular
+    # roadways, floors from -0.2 % to +0.6 % and reaches of 1-12 m: -5.7 / +3.4 % for
+    # 0.2-5 m3/s, -12 / +10 % for 0.02 m3/s films (a film's drawdown is steep and short, and
+    # one representative friction depth over the reach fits it least). The old rule, critical
+    # flow for the cell's own energy, put the critical depth at the cell: -17 to -80 %
+    from floodnet.geometry import backwater_depth, brink_discharge, critical_depth, normal_depth
+    from mines import sections
+    bound = 0.13 if q < 0.1 else 0.06
+    shapes = [(sections.RECTANGLE, 3.6, 3.0, 0.0), (sections.ARCH, 4.0, 3.5, 1.0), (sections.CIRCLE, 3.0, 3.0, 0.0)]
+    for shape, w, h, top in shapes:
+        yc = critical_depth(shape, w, h, top, q)
+        for slope in (-0.002, 0.0, 0.001, 0.003, 0.006):
+            if slope > 0.0 and normal_depth(shape, w, h, top, 0.03, slope, q) <= yc:
+                continue   # steep: the brink controls nothing upstream
+            for reach in (1.0, 2.0, 5.0, 12.0):
+                exact = backwater_depth(shape, w, h, top, 0.03, slope, q, reach)
+                lo, hi = yc, h
+                for _ in range(60):
+                    y = 0.5 * (lo + hi)
+                    qb, _ = brink_discharge(shape, w, h, top, 0.03, y, y + slope * reach, reach)
+                    lo, hi = (lo, y) if (qb < 0.0 or qb > q) else (y, hi)
+                got = 0.5 * (lo + hi)
+                assert abs(got / exact - 1.0) < bound, (shape, slope, reach, got, exact)
+
+
+def test_the_brink_rule_hands_supercritical_water_on():
+    # where the floor falls to the brink more steeply than critical flow's friction slope the
+    # brink controls nothing upstream: the rule says so (Q = -1) and the kernel passes the
+    # approaching flow. And a rising head passes more water (the implicit coefficient > 0)
+    from floodnet.geometry import brink_discharge
+    from mines import sections
+    q, dq = brink_discharge(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.02, 0.1, 0.1 + 0.05 * 12.0, 12.0)
+    assert q == -1.0
+    q1, dq1 = brink_discharge(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.03, 0.3, 0.3, 5.0)
+    q2, _ = brink_discharge(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.03, 0.3, 0.31, 5.0)
+    assert 0.0 < q1 < q2
+    # dQ/dhead against the change over 1 cm, to 10 % (the curve bends over the centimetre)
+    assert dq1 == pytest.approx((q2 - q1) / 0.01, rel=0.1)
 
 
 def test_filling_dip_follows_its_exact_volume_level_relation():

@@ -375,12 +375,15 @@ def test_dip_slope_top_and_outfall_depths_lie_between_their_physical_bounds(dip)
     # critical depth; the two models may sit anywhere in that band (plus 1 cm of rounding).
     # floodnet reads the stream's depth at IN in the first cell below it; a 25 m cell falls
     # 0.5 m, three times the stream's depth, so its water lies as a wedge in its low end and
-    # its mean depth reads the stream up to 10 % thin (0.137 m against yn = 0.148 m; 0.177 m
-    # at 12.5 m cells, 0.178 m at 6.25 m)
+    # its mean depth reads the stream up to 15 % thin (0.129 m against yn = 0.148 m with this
+    # fixture's 5 s reports, 0.138 m with 300 s ones: the wedge's mean depth depends on the
+    # step; 0.171 m at 12.5 m and at 6.25 m cells, inside the band). Before friction was
+    # linearised about the speed reached (kernels._momentum_coefficients) the accelerating
+    # stream was held back: 0.137 / 0.178 m
     yn, yc = normal_depth(RECT, N, 0.02, dip.q), critical_depth(RECT, dip.q)
     d_fn = dip.fn_level("IN")[-1] - 0.0
     d_sw = dip.sw_level("IN")[-1] - 0.0
-    assert 0.9 * yn <= d_fn <= yc + 0.01, (d_fn, yn, yc)
+    assert 0.85 * yn <= d_fn <= yc + 0.01, (d_fn, yn, yc)
     assert abs(d_fn - d_sw) <= (yc - yn) + 0.01, (d_fn, d_sw)
     # OUT: a free outfall passing the whole 1 m3/s: floodnet's critical depth and SWMM's outfall
     # depth both lie between the brink depth 0.715 y_c and y_c
