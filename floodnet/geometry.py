@@ -242,9 +242,14 @@ def _brink_residual(shape, w, h, top, manning_n, depth, head, reach, yc):
     return head + q * q / (2.0 * G * a_c * a_c) - reach * friction_slope(manning_n, q, a_f, r_f) - e_brink
 
 
+# the highest approaching depth the brink rule takes, as a share of the section's height: at
+# the crown of a circle or an arch the top width, and so the critical energy, vanishes
+BRINK_CROWN = 1.0 - 1e-6
+
+
 @_jit
 def brink_discharge(shape, w, h, top, manning_n, depth, head, reach):
-    """``(Q m^3/s, dQ/dhead m^2/s)`` of water running off a free brink ``reach`` m
+    """``(Q m^3/s, dQ/dlevel m^2/s)`` of water running off a free brink ``reach`` m
     downstream of where it is ``depth`` m deep with its surface ``head`` m above the brink's
     floor: the discharge whose critical depth yc at the brink closes the energy equation
     over the reach (Chow 1959, the gradually varied flow's direct step over one reach),
@@ -257,16 +262,28 @@ def brink_discharge(shape, w, h, top, manning_n, depth, head, reach):
     -5.7 / +3.4 % (rms 1.4 %) for 0.2-5 m^3/s in 3-4 m rectangular, arched and circular
     roadways on floors from -0.2 to +0.6 % and reaches of 1-12 m (-8.7 / +7.1 % at 30 m),
     within -12 / +10 % for films of 0.02 m^3/s (tests/test_floodnet_analytic.py).
+    dQ/dlevel is the change as the approaching water rises, depth and head together.
 
-    Returns Q = -1 where the floor falls to the brink at least as steeply as the friction
-    of critical flow at ``depth`` (the approaching water is supercritical: the brink
-    controls nothing upstream and the caller passes the approaching flow)."""
+    Where the floor falls to the brink at least as steeply as the friction slope of
+    critical flow at ``depth``, the approaching water is supercritical and the brink
+    controls nothing upstream: the water leaves as the uniform flow of its depth on that
+    fall (Manning), which makes the approaching depth the normal depth and meets the
+    subcritical rule, critical flow at ``depth``, at the switch."""
     if head <= 0.0 or depth <= 0.0:
         return 0.0, 0.0
-    y_hi = min(depth, h)
-    if _brink_residual(shape, w, h, top, manning_n, depth, head, reach, y_hi) >= 0.0:
-        return -1.0, 0.0
-    lo, hi = 0.0, y_hi
+    depth = min(depth, BRINK_CROWN * h)
+    if _brink_residual(shape, w, h, top, manning_n, depth, head, reach, depth) >= 0.0:
+        slope = (head - depth) / reach
+        if not manning_n > 0.0 or not slope > 0.0:
+            q = critical_flow(shape, w, h, top, depth)
+            return q, 1.5 * q / depth
+        a, r = face_area_radius(shape, w, h, top, depth)
+        q = a * r ** (2.0 / 3.0) * math.sqrt(slope) / manning_n
+        d1 = min(depth * (1.0 + 1e-6), h)
+        a1, r1 = face_area_radius(shape, w, h, top, d1)
+        q1 = a1 * r1 ** (2.0 / 3.0) * math.sqrt(slope) / manning_n
+        return q, ((q1 - q) / (d1 - depth) if d1 > depth else 0.0)
+    lo, hi = 0.0, depth
     # the residual falls as yc rises (the critical energy grows faster than the approach's
     # velocity head below the approaching depth): one root, bisection is robust
     for _ in range(50):
@@ -277,14 +294,20 @@ def brink_discharge(shape, w, h, top, manning_n, depth, head, reach):
             hi = y
     yc = 0.5 * (lo + hi)
     q = critical_flow(shape, w, h, top, yc)
-    # dQ/dhead = (dQ/dyc) / (-d residual / dyc), the residual rising one for one with head
+    # dQ/dlevel = (dQ/dyc) (d residual/dlevel) / (-d residual/dyc), the level moving depth
+    # and head together (the head alone would overstate it fourfold in a deep pool)
     eps = 1e-6 * max(yc, 1e-3)
     y0 = max(yc - eps, 0.5 * yc)
-    y1 = min(yc + eps, y_hi)
+    y1 = min(yc + eps, depth)
     dq = critical_flow(shape, w, h, top, y1) - critical_flow(shape, w, h, top, y0)
     dr = (_brink_residual(shape, w, h, top, manning_n, depth, head, reach, y1)
           - _brink_residual(shape, w, h, top, manning_n, depth, head, reach, y0))
-    return q, (dq / -dr if dr < 0.0 else 0.0)
+    de = 1e-6 * depth
+    d_up = min(depth + de, BRINK_CROWN * h)
+    r_level = (_brink_residual(shape, w, h, top, manning_n, d_up, head + (d_up - depth), reach, yc)
+               - _brink_residual(shape, w, h, top, manning_n, depth, head, reach, yc)) / (d_up - depth) \
+        if d_up > depth else 1.0
+    return q, (dq * r_level / -dr if dr < 0.0 and r_level > 0.0 else 0.0)
 
 
 @_jit

@@ -30,8 +30,8 @@ import numpy as np
 from mines import sections
 from mines.model import hydrograph_volume
 
-from .geometry import (brink_discharge, critical_depth, critical_discharge, critical_flow, face_area_radius,
-                       surcharged_brink, volume_split)
+from .geometry import (brink_discharge, critical_depth, critical_discharge, face_area_radius, surcharged_brink,
+                       volume_split)
 from .network import BOX, CELL, FACE_SHAFT, FIXED, FREE, SHAFT, STORAGE
 
 G = 9.81
@@ -289,7 +289,8 @@ def _outfall_from_cell(f, up, sgn, A, Rh, net, eta, Q, ymean):
     face itself sits half-way. Taking critical flow at the cell's own energy put the critical
     depth at the centre, and a 5 m cell 5 m above the outfall 30 % under the drawdown curve
     (tests/test_floodnet_analytic.py): the energy equation over the segment
-    (geometry.brink_discharge) puts it at the brink instead. Above the face's roof the
+    (geometry.brink_discharge) puts it at the brink instead (and passes supercritical water
+    at its normal flow down the segment's fall). Above the face's roof the
     roadway leaves full (geometry.surcharged_brink), from the free rule's discharge at the
     roof, so that the two meet."""
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
@@ -308,16 +309,6 @@ def _outfall_from_cell(f, up, sgn, A, Rh, net, eta, Q, ymean):
     if head <= H_EPS or depth <= H_EPS:
         return 0, 0.0, 0.0, 0.0, 0.0, 0.0
     q, dq = brink_discharge(shp, w, h, top, fn[f], depth, head, fdx[f])
-    if q < 0.0:
-        # supercritical approach: the brink passes what arrives (the inflow face's
-        # discharge), at least critical flow at the cell's depth, where the two rules meet
-        f_in = f - 1 if sgn > 0.0 else f + 1
-        q_in = max(sgn * Q[f_in], 0.0)
-        q = critical_flow(shp, w, h, top, depth)
-        dq = 1.5 * q / depth
-        if q_in > q:
-            q = q_in
-            dq = q_in * sections.top_width(shp, w, h, top, depth) / sections.wetted_area(shp, w, h, top, depth)
     if eta[up] > roof:
         a_full = sections.full_area(shp, w, h, top)
         qp, dqp = surcharged_brink(q, a_full, eta[up] - roof)
@@ -473,7 +464,6 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src) = st
     (E, Xr, Xa, Xb, cp, dinv, ndiag, nrhs, w_ab, w_ba, cz, cpv, cq, cr) = wk[0]
     (b, Dg, Fres, delta, etak, V2k, P2k, outv, r_list_buf, n_list_buf, in_list) = wk[1]
-    upred = wk[2]
     ymean = wk[3]
     # per-node exchange counters (m^3, cumulative): what each node's source put in, and
     # what left the network into each boundary node (negative: came in from it) -- the
@@ -551,7 +541,6 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
                 # the Manning speed under the present level gradient (a face just wetted
                 # starts from rest); friction has its own estimate (_momentum_coefficients)
                 au = max(abs(u), _manning_speed(fn[f], Rh, abs(eta[fL[f]] - eta[fR[f]]) / fdx[f]))
-                upred[f] = au
                 if au > 0.0 and courant * fdx[f] / au < dt:
                     dt = courant * fdx[f] / au
                     lim = fL[f]

@@ -158,7 +158,7 @@ class FloodModel:
                      z(nv))
         self._wk1 = (z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), np.zeros(nr, dtype=np.int64),
                      np.zeros(nn, dtype=np.int64), np.zeros(nn, dtype=np.bool_))
-        self._upred = np.zeros(nf)
+        self._upred = np.zeros(nf)      # the workspace keeps its slot; the step no longer reads it
         self.node_inflow = np.zeros(nn)    # m^3 each node's source has put in so far
         self.node_outflow = np.zeros(nn)   # m^3 that has left through each boundary node so far
         self.roadway_closed = np.zeros(nr, dtype=np.bool_)  # closed roadways carry no water (coupled patches)

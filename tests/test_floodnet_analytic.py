@@ -169,19 +169,42 @@ def test_the_brink_rule_puts_the_approaching_water_on_the_drawdown_curve(q):
                 assert abs(got / exact - 1.0) < bound, (shape, slope, reach, got, exact)
 
 
-def test_the_brink_rule_hands_supercritical_water_on():
+def test_the_brink_rule_passes_supercritical_water_at_its_normal_flow():
     # where the floor falls to the brink more steeply than critical flow's friction slope the
-    # brink controls nothing upstream: the rule says so (Q = -1) and the kernel passes the
-    # approaching flow. And a rising head passes more water (the implicit coefficient > 0)
+    # brink controls nothing upstream: the water leaves as the uniform flow of its depth, so
+    # a steep roadway's last cell holds the normal depth. Measured (100 m, 3.6 m wide,
+    # n = 0.03, 5 m and 2 m cells): 3 % and 1 m3/s 0.1679 m against yn 0.1678 m, 5 % 0.1435
+    # against 0.1433, 3 % and 3 m3/s 0.3354 against 0.3352. Handing on the last step's inflow
+    # instead left the depth free: 0.055-0.096 m, 40-72 % under yn (a review's finding);
+    # 0.5 % covers the last cell's few-mm drawdown into the brink
+    from floodnet.geometry import normal_depth
+    from mines import sections
+    for slope, q in ((0.03, 1.0), (0.05, 1.0), (0.03, 3.0)):
+        m = straight(length=100.0, slope=slope, width=3.6, height=3.0, n=0.03, inflow=q, outlet=True)
+        fm = FloodModel(m, Scenario(duration=600.0, report_interval=600.0), Settings(dx=5.0))
+        fm.advance_to(600.0)
+        net = fm.net
+        n = int(net.r_ncell[0])
+        last = fm.V[net.n_nodes + n - 1] / (100.0 / (n + 1) * 3.6)
+        yn = normal_depth(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.03, slope, q)
+        assert last == pytest.approx(yn, rel=0.005), (slope, q, last, yn)
+
+
+def test_the_brink_rules_level_coefficient_is_its_change_with_the_level():
+    # the implicit outfall is linearised in the approaching level: depth and head rise
+    # together. 1 % against the change over 1 cm of a 1 m deep pool (the curve barely bends
+    # over a centimetre); the head alone gave 53.7 m2/s against the true 15.2 (a review)
     from floodnet.geometry import brink_discharge
     from mines import sections
-    q, dq = brink_discharge(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.02, 0.1, 0.1 + 0.05 * 12.0, 12.0)
-    assert q == -1.0
-    q1, dq1 = brink_discharge(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.03, 0.3, 0.3, 5.0)
-    q2, _ = brink_discharge(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.03, 0.3, 0.31, 5.0)
+    R = sections.RECTANGLE
+    q1, dq1 = brink_discharge(R, 3.6, 3.0, 0.0, 0.03, 1.0, 1.0, 1.0)
+    q2, _ = brink_discharge(R, 3.6, 3.0, 0.0, 0.03, 1.01, 1.01, 1.0)
     assert 0.0 < q1 < q2
-    # dQ/dhead against the change over 1 cm, to 10 % (the curve bends over the centimetre)
-    assert dq1 == pytest.approx((q2 - q1) / 0.01, rel=0.1)
+    assert dq1 == pytest.approx((q2 - q1) / 0.01, rel=0.01)
+    # at the crown of a circle or an arch the top width vanishes: the rule stays finite
+    for shape, w, h, top in ((sections.CIRCLE, 3.0, 3.0, 0.0), (sections.ARCH, 4.0, 3.5, 1.0)):
+        q, dq = brink_discharge(shape, w, h, top, 0.03, h, h + 0.02, 5.0)
+        assert np.isfinite(q) and q > 0.0 and np.isfinite(dq) and dq >= 0.0
 
 
 def test_filling_dip_follows_its_exact_volume_level_relation():

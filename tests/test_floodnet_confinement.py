@@ -80,6 +80,19 @@ def test_a_surcharged_roadway_leaves_over_its_brink_like_an_orifice(brink):
     assert model.summary().extra["warnings"] == []
 
 
+@pytest.mark.parametrize("shape, q", [("circle", 40.0), ("arch", 60.0)])
+def test_a_round_roadway_running_full_into_a_free_outfall_leaves_full(shape, q):
+    # a circle's or an arch's top width vanishes at the crown, and with it the critical
+    # energy the brink rule divides by: a 3 m circle passing 40 m3/s (an arch, 60 m3/s) into
+    # a free outfall stopped with a ZeroDivisionError (a review). It must run, fill, and
+    # balance to rounding
+    m = straight(length=60.0, width=3.0, height=3.0, n=0.03, shape=shape, inflow=q, outlet=True)
+    model = run_to(FloodModel(m, Scenario(duration=300, report_interval=60)), 300.0, 60.0)
+    assert np.all(np.isfinite(model.eta))
+    assert model.node_level()[0] > 3.0, "the roadway must run full for this to mean anything"
+    assert abs(model.mass_balance_error()) <= 1e-10 * model.inflow_volume
+
+
 def test_a_pressurised_outlet_is_continuous_with_the_free_surface_rule():
     """The steady head at the inflow end rises smoothly through the discharge at which the
     roadway starts to run full (about 12.5 m^3/s): no jump where the rule changes."""
