@@ -280,26 +280,35 @@ def _save(out, path):
 
 
 def sph_manning(mine, node, points, full):
-    """The Manning n that gives the full-3D SPH's depth for its discharge at each probe
-    (uniform flow assumed there: the probes sit on straight stretches), the median over
-    the probes on downhill roadways: the roadway resistance SPH has at this spacing, with
-    its walls of the mine's n."""
-    from floodnet.geometry import face_area_radius
+    """The Manning n that gives the full-3D SPH's depth for its discharge at each probe,
+    the median over the probes: the roadway resistance SPH has at this spacing, with its
+    walls of the mine's n. Read through the steady 1D profile to the free outlet
+    (``floodnet.geometry.backwater_depth``, which is deeper for a larger n), not as uniform
+    flow: the probes lie 13-18 m above their outlets, inside the drawdown, where uniform
+    flow read the heading's 0.2 % floor as n 0.015."""
+    from floodnet.geometry import backwater_depth
     idx = mine.node_index()
     vals = []
-    for (road, _), y, q in zip(points, full["depth_m"], full["discharge_m3s"]):
+    for (road, s_plan), y, q in zip(points, full["depth_m"], full["discharge_m3s"]):
         r = next(x for x in mine.roadways if x.id == road)
         a, b = mine.nodes[idx[r.from_node]], mine.nodes[idx[r.to_node]]
         za, zb = a.z + r.offset_from, b.z + r.offset_to
         drop = (za - zb) if r.from_node == node else (zb - za)
-        slope = drop / math.hypot(a.x - b.x, a.y - b.y)
-        if slope <= 0 or q <= 0 or y <= 0:
+        length = mine.roadway_length(r, idx)
+        plan = math.hypot(a.x - b.x, a.y - b.y)
+        if q <= 0 or y <= 0:
             continue
         code, w, h, top = r.section.params
-        A, R = face_area_radius(code, w, h, top, y)
-        vals.append(A * R ** (2 / 3) * math.sqrt(slope) / q)
-    # within the range of real roadways (a short run that has not filled gives nonsense)
-    return float(np.clip(np.median(vals), 0.01, 0.2)) if vals else float(mine.roadways[0].manning_n)
+        distance = length * (1.0 - s_plan / plan)
+        lo, hi = 0.003, 0.3
+        if not backwater_depth(code, w, h, top, lo, drop / length, q, distance) < y < \
+                backwater_depth(code, w, h, top, hi, drop / length, q, distance):
+            continue   # no roughness gives that depth (a run that has not filled)
+        for _ in range(50):
+            n = math.sqrt(lo * hi)
+            lo, hi = (n, hi) if backwater_depth(code, w, h, top, n, drop / length, q, distance) < y else (lo, n)
+        vals.append(math.sqrt(lo * hi))
+    return float(np.median(vals)) if vals else float(mine.roadways[0].manning_n)
 
 
 def with_manning(mine, n):
@@ -325,17 +334,26 @@ def main():
     ap.add_argument("--refine", type=float, default=None, metavar="DX",
                     help="only run full-3D again at this finer spacing (m) for --scenes, kept in --out beside "
                          "the study's rows as a refined reference (16 x the cost per halving)")
+    ap.add_argument("--refine-hybrid", action="store_true",
+                    help="with --refine: run the online hybrid at that spacing too (its patch's SPH), kept as "
+                         "'refined hybrid, dx DX' and compared with the refined full-3D")
     args = ap.parse_args()
     if args.refine:
         out = json.loads(Path(args.out).read_text())
         for name in args.scenes:
             mine, node = scene(name)
             points, _ = probe_points(mine, node)
-            r = run_full3d(mine, node, points, args.duration, args.refine)
-            r.update(load=load_average(), machine=machine_facts(), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
-            out["scenes"][name][f"refined full-3D, dx {args.refine:g}"] = r
-            print(f"{name}: full-3D at dx {args.refine:g}:", r, flush=True)
-            _save(out, args.out)
+            runs = [("full-3D", lambda: run_full3d(mine, node, points, args.duration, args.refine))]
+            if args.refine_hybrid:
+                runs.append(("hybrid", lambda: run_hybrid(mine, node, points, args.duration, args.refine,
+                                                          args.interval)))
+            for what, run in runs:
+                r = run()
+                r.update(load=load_average(), machine=machine_facts(),
+                         date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+                out["scenes"][name][f"refined {what}, dx {args.refine:g}"] = r
+                print(f"{name}: {what} at dx {args.refine:g}:", r, flush=True)
+                _save(out, args.out)
         report(out, Path(args.out).with_suffix(".png"))
         return
     if args.merge:
@@ -377,6 +395,8 @@ def main():
             continue
         if args.skip_full and name in old.get("scenes", {}):
             res["full-3D"] = old["scenes"][name]["full-3D"]
+            # refined references (--refine) are SPH alone too: they stay
+            res.update({k: v for k, v in old["scenes"][name].items() if k.startswith("refined ")})
         else:
             res["full-3D"] = run_full3d(mine, node, points, args.duration, args.dx)
         print("full-3D:", res["full-3D"], flush=True)
@@ -451,8 +471,8 @@ def errors(res):
 
 
 def report(out, png):
-    lines = [f"| scene | model | wall s | split (share per outflow) | split error | arrival s | arrival error | "
-             f"depth m | depth error | depth against steady 1D |", "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| scene | model | wall s | split (share per outflow) | split error | arrival s | arrival error | "
+             "depth m | depth error | depth against steady 1D |", "|---|---|---|---|---|---|---|---|---|---|"]
     fmt = lambda a, f: " / ".join(f"{x:{f}}" for x in a)
     for name, res in out["scenes"].items():
         res["steady_1d_depth_m"] = manning_depths(name, res)
@@ -469,16 +489,64 @@ def report(out, png):
             ref = res[key]
             print(f"\n{name}, against {key} (wall {ref['wall_s']:.0f} s, {ref['particles']} particles; "
                   f"depth {fmt(ref['depth_m'], '.3f')} m, arrival {fmt(ref['arrival_s'], '.1f')} s):")
-            for model in ("network dx 5", "hybrid", "closure", "full-3D"):
+            same = key.replace("refined full-3D", "refined hybrid")
+            for model in ("network dx 5", "hybrid", "closure", "full-3D") + ((same,) if same in res else ()):
                 r = res[model]
                 ed = float(np.nanmax(np.abs(np.array(r["depth_m"]) - ref["depth_m"]) / np.array(ref["depth_m"])))
                 ea = float(np.nanmax(np.abs(np.array(r["arrival_s"]) - ref["arrival_s"]) / np.array(ref["arrival_s"])))
-                print(f"  {model}: depth {fmt(r['depth_m'], '.3f')} m ({ed:.1%}), arrival "
+                es = float(np.max(np.abs(np.array(r["share"]) - ref["share"]))) if len(ref["share"]) > 1 else math.nan
+                print(f"  {model}: split {fmt(r['share'], '.3f')}" + ("" if math.isnan(es) else f" ({es:.3f})") +
+                      f", depth {fmt(r['depth_m'], '.3f')} m ({ed:.1%}), arrival "
                       f"{fmt(r['arrival_s'], '.1f')} s ({ea:.1%}), wall {r['wall_s']:.3g} s")
+    # the spacing-converged full-3D depth, where refined runs allow it: Richardson's
+    # extrapolation d0 = d_h + (d_h - d_rh) / (r^p - 1) from the two finest spacings (ratio r),
+    # with the order p observed over three spacings, or first order where there are two
+    for name, res in out["scenes"].items():
+        est = converged_full3d(out["dx_sph_m"], res)
+        if est is None:
+            continue
+        print(f"\n{name}, full-3D depth against spacing: " + ", ".join(
+            f"dx {dx:g} {fmt(d, '.3f')} m" for dx, d in est["series"]) +
+            f"; order {fmt(est['order'], '.2f')} ({est['order_from']}); converged {fmt(est['depth_m'], '.3f')} m "
+            f"(last change {fmt(est['band_m'], '.3f')} m)")
+        for model in ("network dx 5", "hybrid", "closure", "full-3D"):
+            r = res[model]
+            ed = float(np.nanmax(np.abs(np.array(r["depth_m"]) - est["depth_m"]) / est["depth_m"]))
+            print(f"  {model}: depth {fmt(r['depth_m'], '.3f')} m ({ed:.1%} off the converged full-3D)")
     try:
         plot(out, png)
     except Exception as e:  # noqa: BLE001 -- the table is the result; a plot failure is reported
         print(f"plot failed: {e}")
+
+
+def converged_full3d(dx0, res):
+    """The full-3D depths at zero spacing, estimated from the study's row (at dx0) and at
+    least two refined ones: ``{"series": [(dx, depths)], "order", "order_from", "depth_m",
+    "band_m"}``, or None with fewer than three spacings (two fix no order, and assuming one
+    is a guess: the heading's depth changed by +0.040 m and then -0.004 m). Where the two
+    last changes keep one sign the estimate is Richardson's, d0 = d_h + (d_h - d_rh) /
+    (r^p - 1) from the two finest spacings (ratio r), with each probe's order p observed
+    over the three finest (clipped to 0.5-2). Where they alternate (the solution
+    oscillates as it converges) no order exists: the estimate is the finest run, and
+    band_m, the last change, says how far the converged depth may lie from it."""
+    runs = [(dx0, np.array(res["full-3D"]["depth_m"]))]
+    for key in res:
+        if key.startswith("refined full-3D, dx "):
+            runs.append((float(key.rsplit(" ", 1)[1]), np.array(res[key]["depth_m"])))
+    if len(runs) < 3:
+        return None
+    runs.sort(key=lambda t: -t[0])
+    (h3, d3), (h2, d2), (h1, d1) = runs[-3:]
+    r = h2 / h1
+    mono = (d3 - d2) * (d2 - d1) > 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = np.log(np.abs((d3 - d2) / (d2 - d1))) / np.log(h3 / h2)
+    order = np.where(mono, np.clip(p, 0.5, 2.0), np.nan)
+    source = ("observed over three spacings" if mono.all() else
+              "observed over three spacings; none where the changes alternate (finest run kept)")
+    depth = np.where(mono, d1 + (d1 - d2) / (r ** np.where(mono, order, 1.0) - 1.0), d1)
+    return {"series": [(h, d) for h, d in runs], "order": order, "order_from": source, "depth_m": depth,
+            "band_m": np.abs(d1 - d2)}
 
 
 def plot(out, png):

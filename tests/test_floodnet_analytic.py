@@ -148,7 +148,8 @@ def test_the_brink_rule_puts_the_approaching_water_on_the_drawdown_curve(q):
     # roadways, floors from -0.2 % to +0.6 % and reaches of 1-12 m: -5.7 / +3.4 % for
     # 0.2-5 m3/s, -12 / +10 % for 0.02 m3/s films (a film's drawdown is steep and short, and
     # one representative friction depth over the reach fits it least). The old rule, critical
-    # flow for the cell's own energy, put the critical depth at the cell: -17 to -80 %
+    # flow for the cell's own energy, put the critical depth at the cell: -12 to -62 % in a
+    # rectangle over 0.2-3 m3/s and these reaches
     from floodnet.geometry import backwater_depth, brink_discharge, critical_depth, normal_depth
     from mines import sections
     bound = 0.13 if q < 0.1 else 0.06

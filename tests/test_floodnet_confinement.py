@@ -74,8 +74,9 @@ def test_a_surcharged_roadway_leaves_over_its_brink_like_an_orifice(brink):
     level_a = float(model.node_level()[0])
     # steady: the brink passes the inflow (to 0.1 %, the last minutes' storage change)
     assert model.Q[-1] == pytest.approx(Q, rel=1e-3)
-    # 3 %: the brink rule takes the last cell's level, so the 2 m between that cell's
-    # centre and the outlet carry no friction (2 % of the roadway's 9.4 m of head)
+    # 3 %: the drop's rule takes the last cell's level, so the 2 m between that cell's centre
+    # and the brink carry no friction (2 % of the roadway's 9.4 m of head); the free outlet's
+    # brink rule charges them (measured 9.42 m against 9.41 m; 9.26 m before it did)
     assert level_a == pytest.approx(exit_head + friction, rel=0.03)
     assert model.summary().extra["warnings"] == []
 
