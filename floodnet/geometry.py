@@ -224,6 +224,14 @@ def friction_slope(manning_n, q, area, radius):
     return manning_n * manning_n * q * q / (area * area * radius ** (4.0 / 3.0))
 
 
+@_jit
+def manning_discharge(shape, w, h, top, manning_n, slope, y):
+    """Uniform flow (m^3/s) at depth y (m) on a floor falling ``slope`` m per m (Manning):
+    Q = A R^(2/3) S^(1/2) / n."""
+    a, r = face_area_radius(shape, w, h, top, y)
+    return a * r ** (2.0 / 3.0) * math.sqrt(slope) / manning_n
+
+
 # where along the last reach friction is taken, as a share of the way from the approaching
 # depth down to the critical one: near the brink the surface falls like sqrt(distance), so
 # most of the reach runs near the approaching depth (see brink_discharge)
@@ -277,11 +285,9 @@ def brink_discharge(shape, w, h, top, manning_n, depth, head, reach):
         if not manning_n > 0.0 or not slope > 0.0:
             q = critical_flow(shape, w, h, top, depth)
             return q, 1.5 * q / depth
-        a, r = face_area_radius(shape, w, h, top, depth)
-        q = a * r ** (2.0 / 3.0) * math.sqrt(slope) / manning_n
+        q = manning_discharge(shape, w, h, top, manning_n, slope, depth)
         d1 = min(depth * (1.0 + 1e-6), h)
-        a1, r1 = face_area_radius(shape, w, h, top, d1)
-        q1 = a1 * r1 ** (2.0 / 3.0) * math.sqrt(slope) / manning_n
+        q1 = manning_discharge(shape, w, h, top, manning_n, slope, d1)
         return q, ((q1 - q) / (d1 - depth) if d1 > depth else 0.0)
     lo, hi = 0.0, depth
     # the residual falls as yc rises (the critical energy grows faster than the approach's
@@ -398,13 +404,11 @@ def normal_depth(shape, w, h, top, manning_n, slope, q):
     if not slope > 0.0 or q <= 0.0:
         return None
     lo, hi = 0.0, float(h)
-    if face_area_radius(shape, w, h, top, hi)[0] * face_area_radius(shape, w, h, top, hi)[1] ** (2 / 3) \
-            * math.sqrt(slope) / manning_n < q:
+    if manning_discharge(shape, w, h, top, manning_n, slope, hi) < q:
         return float(h)
     for _ in range(80):
         y = 0.5 * (lo + hi)
-        a, r = face_area_radius(shape, w, h, top, y)
-        if a * r ** (2.0 / 3.0) * math.sqrt(slope) / manning_n < q:
+        if manning_discharge(shape, w, h, top, manning_n, slope, y) < q:
             lo = y
         else:
             hi = y
