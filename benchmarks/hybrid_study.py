@@ -498,9 +498,7 @@ def report(out, png):
                 print(f"  {model}: split {fmt(r['share'], '.3f')}" + ("" if math.isnan(es) else f" ({es:.3f})") +
                       f", depth {fmt(r['depth_m'], '.3f')} m ({ed:.1%}), arrival "
                       f"{fmt(r['arrival_s'], '.1f')} s ({ea:.1%}), wall {r['wall_s']:.3g} s")
-    # the spacing-converged full-3D depth, where refined runs allow it: Richardson's
-    # extrapolation d0 = d_h + (d_h - d_rh) / (r^p - 1) from the two finest spacings (ratio r),
-    # with the order p observed over three spacings, or first order where there are two
+    # the spacing-converged full-3D depth, where three spacings allow it (converged_full3d)
     for name, res in out["scenes"].items():
         est = converged_full3d(out["dx_sph_m"], res)
         if est is None:

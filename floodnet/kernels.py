@@ -282,7 +282,7 @@ def limited_face_depth(f, up, yu, froad, fz, r_cell0, r_ncell, r_face0, r_from, 
 
 
 @nb.njit(cache=True)
-def _outfall_from_cell(f, up, sgn, A, Rh, net, eta, Q, ymean):
+def _outfall_from_cell(f, up, sgn, A, Rh, net, eta, ymean):
     """Mode-3 geometry of the face where a roadway cell runs out to a free outfall.
 
     The brink is the roadway's end, a whole segment (fdx) beyond the cell's centre: the
@@ -390,7 +390,7 @@ def _face_geometry(f, net, eta, Q, ymean, limiter):
         if y <= H_EPS:
             return 0, 0.0, 0.0, 0.0, 0.0, 0.0
         if vkind[up] == CELL:
-            return _outfall_from_cell(f, up, sgn, A, Rh, net, eta, Q, ymean)
+            return _outfall_from_cell(f, up, sgn, A, Rh, net, eta, ymean)
         u = q / A
         E = min(y + u * u / (2.0 * G), 1.5 * y)
         qc = critical_discharge(shp, w, h, top, E)
@@ -464,14 +464,14 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src) = st
     (E, Xr, Xa, Xb, cp, dinv, ndiag, nrhs, w_ab, w_ba, cz, cpv, cq, cr) = wk[0]
     (b, Dg, Fres, delta, etak, V2k, P2k, outv, r_list_buf, n_list_buf, in_list) = wk[1]
-    ymean = wk[3]
+    ymean = wk[2]
     # per-node exchange counters (m^3, cumulative): what each node's source put in, and
     # what left the network into each boundary node (negative: came in from it) -- the
     # network's side of a coupling interface's ledger (coupling.hybrid)
-    node_in = wk[4]
-    node_out = wk[5]
+    node_in = wk[3]
+    node_out = wk[4]
     # roadways closed to the network (inside a coupled SPH patch): never active, no flow
-    r_closed = wk[6]
+    r_closed = wk[5]
     (s_node, s_kind, s_rate, s_ramp, s_tau, s_stop, s_t0, s_t1, s_tt, s_qq) = src
     (p_node, p_to, p_c0, p_c1, p_head, p_flow, p_on, p_off, p_state, p_zout, p_q) = pmp
     courant = prm[0]

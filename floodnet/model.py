@@ -158,7 +158,6 @@ class FloodModel:
                      z(nv))
         self._wk1 = (z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), np.zeros(nr, dtype=np.int64),
                      np.zeros(nn, dtype=np.int64), np.zeros(nn, dtype=np.bool_))
-        self._upred = np.zeros(nf)      # the workspace keeps its slot; the step no longer reads it
         self.node_inflow = np.zeros(nn)    # m^3 each node's source has put in so far
         self.node_outflow = np.zeros(nn)   # m^3 that has left through each boundary node so far
         self.roadway_closed = np.zeros(nr, dtype=np.bool_)  # closed roadways carry no water (coupled patches)
@@ -509,7 +508,7 @@ class FloodModel:
         """Advance the model state to time ``t_end`` (s)."""
         while self.time < t_end:
             status, t, dt, steps, where = K.advance(self.time, self._dt_prev, float(t_end), self._net_t, self._topo,
-                                                   self._state_tuple(), (self._wk0, self._wk1, self._upred, self._ymean, self.node_inflow, self.node_outflow,
+                                                   self._state_tuple(), (self._wk0, self._wk1, self._ymean, self.node_inflow, self.node_outflow,
                                                     self.roadway_closed), self._src, self._pmp,
                                                    self._prm, self._acc, self._hz, self._thr, max_steps)
             self.time = float(t)
