@@ -104,8 +104,9 @@ class ClosureEntry:
 #: measurement of older code: 2 = the stable scheme at cfl 0.4 with roadway-aligned walls;
 #: 3 = entries carry their outflow fraction; 4 = rock walls with the roadways' Manning n;
 #: 5 = the rock walls' film terms (Manning's stress under streams a particle deep) and
-#: walls that take no tension
-MEASUREMENT_VERSION = 5
+#: walls that take no tension; 6 = the rock walls' stress independent of how high above
+#: the wall the water rides (per-pair covered wall, sph.walls.wall_cover)
+MEASUREMENT_VERSION = 6
 
 
 def piece_key(piece, dx: float, scheme: str) -> dict:

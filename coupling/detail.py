@@ -286,7 +286,7 @@ def build_simulation(lay: Layout, scheme, backend: str = "cpu"):
     c0 = scheme.c0_factor * lay.u_max
     parts = geo.build_particles(lay.start_fluid, lay.walls, scheme, lay.dx, 3, RHO0, c0, G,
                                 fluid_vel=tuple(lay.emitter.speed * lay.emitter.n),
-                                allow_empty=len(lay.start_fluid) == 0)
+                                allow_empty=len(lay.start_fluid) == 0, wall_shape=lay.region)
     pad = 2 * lay.dx
     # rock walls: the roadways' Manning n sets the shear they exert (sph.walls), not the
     # scheme's artificial viscosity, which at dx 0.25 m acted as n = 0.05-0.08 on a slope

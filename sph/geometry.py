@@ -61,6 +61,19 @@ def fluid_block(lo, hi, dx, dim):
     return lattice(lo, hi, dx, dim)
 
 
+def tank_shape(lo, hi, dim, top=False) -> "Box":
+    """The void of a tank [lo, hi] (``tank_walls``): open above unless ``top``, and
+    without side walls across y in 2D."""
+    lo = np.array(lo, float)
+    hi = np.array(hi, float)
+    far = 1e3 * max(1.0, float(np.max(hi - lo)))
+    if not top:
+        hi[2] += far
+    if dim == 2:
+        lo[1], hi[1] = -far, far
+    return Box(lo, hi)
+
+
 def tank_walls(lo, hi, dx, n_layers, dim, top=False):
     """Wall particles around the box [lo, hi] (open at the top unless ``top``),
     on the lattice of ``fluid_block(lo, ...)``."""
@@ -381,10 +394,12 @@ def hydrostatic_density(z, surface_z, scheme: Scheme, rho0, c0, g):
 
 
 def build_particles(fluid_pts, wall_pts, scheme: Scheme, dx, dim, rho0, c0, g=9.81,
-                    surface_z=None, fluid_vel=None, allow_empty=False) -> Particles:
+                    surface_z=None, fluid_vel=None, allow_empty=False, wall_shape=None) -> Particles:
     """Fluid + wall particles with masses and densities for ``scheme``.  No fluid is an
     error (dx too coarse for the block) unless ``allow_empty`` (a scene that starts dry
-    and fills through an emitter).
+    and fills through an emitter).  ``wall_shape``: the void the walls bound (its signed
+    distance gives each wall particle its face's normal and its depth, ``wall_feet``:
+    rough walls need them).
 
     The fluid starts from the hydrostatic field below ``surface_z`` (if given; the
     top of each block by default is the caller's choice).  Summation schemes:
@@ -407,7 +422,32 @@ def build_particles(fluid_pts, wall_pts, scheme: Scheme, dx, dim, rho0, c0, g=9.
         s = lattice_sum(scheme.kernel_density, scheme.rc_over_dx * dx, dx, dim)
         m_f = rho_f / s
         m_b = rho0 / s
-    return Particles.from_blocks(fluid_pts, wall_pts, rho_f, m_f, rho0, m_b, fluid_vel=fluid_vel)
+    faces = None if wall_shape is None else wall_feet(wall_shape, wall_pts, dx)
+    return Particles.from_blocks(fluid_pts, wall_pts, rho_f, m_f, rho0, m_b, fluid_vel=fluid_vel,
+                                 boundary_faces=faces)
+
+
+def wall_feet(shape: Shape, pts, dx):
+    """``(normal, depth)``: for each wall point, the unit normal towards the void
+    ``shape`` bounds of its nearest face, ``-grad d``, and its depth below it, ``d``, from
+    the shape's signed distance ``d`` (positive in the rock) and a central-difference
+    gradient (step dx / 1000); the foot, the nearest point of the face, is ``point +
+    depth * normal``.  Both zero where the gradient is not defined (a point on a ridge of
+    the distance, equally near two faces whose normals differ by more than 120 degrees)."""
+    pts = np.asarray(pts, float).reshape(-1, 3)
+    if len(pts) == 0:
+        return np.zeros((0, 3)), np.zeros(0)
+    d = shape(pts)
+    e = 1e-3 * dx
+    grad = np.empty_like(pts)
+    for k in range(3):
+        off = np.zeros(3)
+        off[k] = e
+        grad[:, k] = (shape(pts + off) - shape(pts - off)) / (2.0 * e)
+    norm = np.linalg.norm(grad, axis=1)
+    ok = norm > 0.5             # |grad d| = 1 off the ridges; cos(60 deg) on a 120-degree ridge
+    unit = grad / np.where(ok, norm, 1.0)[:, None]
+    return np.where(ok[:, None], -unit, 0.0), np.where(ok, d, 0.0)
 
 
 def n_layers(scheme: Scheme, dx) -> int:

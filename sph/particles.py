@@ -6,7 +6,11 @@ the y column is zero and the plane of motion is x-z, gravity along -z).
 ``BUFFER`` (boundary-like particles of an emitter that move at a prescribed
 velocity and turn into fluid when they cross the emitter plane).
 ``ids`` is a stable identity: the arrays are re-sorted by cell every step, so
-an index is not an identity.
+an index is not an identity.  ``wall_normal`` and ``wall_depth`` (m) are, for a wall
+particle, the unit normal (towards the void) of the wall's face nearest to it and its
+depth below that face (``sph.geometry.wall_feet``; the rough-wall friction law reads a
+fluid particle's height above the face from them, ``sph.walls``); zero for fluid and
+buffer particles and for walls whose face is not known.
 """
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ BOUNDARY = 1
 BUFFER = 2
 
 #: per-particle arrays that are permuted together when particles are re-sorted
-FIELDS = ("pos", "vel", "rho", "p", "m", "kind", "ids", "acc", "drho")
+FIELDS = ("pos", "vel", "rho", "p", "m", "kind", "ids", "acc", "drho", "wall_normal", "wall_depth")
 
 
 @dataclass
@@ -33,6 +37,8 @@ class Particles:
     ids: np.ndarray = None
     acc: np.ndarray = None
     drho: np.ndarray = None
+    wall_normal: np.ndarray = None
+    wall_depth: np.ndarray = None
     next_id: int = field(default=0)
 
     def __post_init__(self):
@@ -42,9 +48,12 @@ class Particles:
         self.rho = np.ascontiguousarray(self.rho, dtype=np.float64)
         self.m = np.ascontiguousarray(self.m, dtype=np.float64)
         self.kind = np.ascontiguousarray(self.kind, dtype=np.int8)
-        for name, shape in (("p", (n,)), ("acc", (n, 3)), ("drho", (n,))):
+        for name, shape in (("p", (n,)), ("acc", (n, 3)), ("drho", (n,)), ("wall_normal", (n, 3)),
+                            ("wall_depth", (n,))):
             if getattr(self, name) is None:
                 setattr(self, name, np.zeros(shape))
+        self.wall_normal = np.ascontiguousarray(self.wall_normal, dtype=np.float64).reshape(n, 3)
+        self.wall_depth = np.ascontiguousarray(self.wall_depth, dtype=np.float64)
         if self.ids is None:
             self.ids = np.arange(n, dtype=np.int64)
         self.next_id = max(self.next_id, int(self.ids.max()) + 1 if n else 0)
@@ -52,7 +61,7 @@ class Particles:
             a = getattr(self, name)
             if len(a) != n:
                 raise ValueError(f"particle array {name!r} has length {len(a)}, expected {n}")
-        for name in ("pos", "vel", "rho", "m"):
+        for name in ("pos", "vel", "rho", "m", "wall_normal", "wall_depth"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ValueError(f"particle array {name!r} contains NaN or infinite values")
         if n and (self.m <= 0).any():
@@ -63,8 +72,10 @@ class Particles:
     # -- construction -------------------------------------------------------
     @classmethod
     def from_blocks(cls, fluid_pos, boundary_pos, rho_fluid, mass_fluid, rho0, mass_boundary,
-                    fluid_vel=None):
-        """Fluid then boundary particles; ``rho_fluid`` and ``mass_fluid`` may be scalars."""
+                    fluid_vel=None, boundary_faces=None):
+        """Fluid then boundary particles; ``rho_fluid`` and ``mass_fluid`` may be scalars;
+        ``boundary_faces``: the walls' ``(wall_normal, wall_depth)`` (``sph.geometry.wall_feet``),
+        zero if not given."""
         nf, nb = len(fluid_pos), len(boundary_pos)
         pos = np.vstack([np.reshape(fluid_pos, (nf, 3)), np.reshape(boundary_pos, (nb, 3))])
         vel = np.zeros((nf + nb, 3))
@@ -73,7 +84,13 @@ class Particles:
         rho = np.concatenate([np.broadcast_to(rho_fluid, (nf,)), np.full(nb, rho0)])
         m = np.concatenate([np.broadcast_to(mass_fluid, (nf,)), np.broadcast_to(mass_boundary, (nb,))])
         kind = np.concatenate([np.full(nf, FLUID, np.int8), np.full(nb, BOUNDARY, np.int8)])
-        return cls(pos=pos, vel=vel, rho=rho.astype(float), m=m.astype(float), kind=kind)
+        normal = np.zeros((nf + nb, 3))
+        depth = np.zeros(nf + nb)
+        if boundary_faces is not None:
+            normal[nf:] = np.reshape(boundary_faces[0], (nb, 3))
+            depth[nf:] = np.reshape(boundary_faces[1], (nb,))
+        return cls(pos=pos, vel=vel, rho=rho.astype(float), m=m.astype(float), kind=kind, wall_normal=normal,
+                   wall_depth=depth)
 
     # -- bookkeeping --------------------------------------------------------
     @property
@@ -106,7 +123,8 @@ class Particles:
         return dict(pos=np.reshape(pos, (k, 3)), vel=np.reshape(vel, (k, 3)),
                     rho=np.broadcast_to(rho, (k,)), m=np.broadcast_to(m, (k,)),
                     kind=np.broadcast_to(np.int8(kind), (k,)), ids=new_ids,
-                    p=np.zeros(k), acc=np.zeros((k, 3)), drho=np.zeros(k))
+                    p=np.zeros(k), acc=np.zeros((k, 3)), drho=np.zeros(k),
+                    wall_normal=np.zeros((k, 3)), wall_depth=np.zeros(k))
 
     def append(self, pos, vel, rho, m, kind) -> np.ndarray:
         """Add particles; returns their new ids."""

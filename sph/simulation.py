@@ -13,7 +13,7 @@ from sph import backends
 from sph import integrators
 from sph import walls
 from sph.neighbours import CellList, Grid
-from sph.particles import FLUID, Particles
+from sph.particles import BOUNDARY, FLUID, Particles
 from sph.schemes import CONTINUITY, Scheme
 
 
@@ -53,10 +53,11 @@ MAX_MANNING_N = 1.0
 def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int, g: float = 9.81):
     """``(n, wall_av, wall_law)`` the force pass takes: without a roughness the artificial
     viscosity acts at walls (``wall_av``) and there is no friction law (``wall_law[0] = 0``);
-    with one, ``wall_law = (C_f dx^d / L_w, g n^2 dx^d / (L_w dx^(1/3)), s_row V_0, s_deep / s_row)``
-    (``V_0`` a particle's volume on the start lattice):
-    the log law's and Manning's prefactors and the film sums (``sph.walls``, "Wall
-    friction"; ``g`` (m/s^2) is the simulation's gravity)."""
+    with one, ``wall_law = (C_f, g n^2 / dx^(1/3), s_row V_0, s_deep / s_row, 1 / dx,
+    (FRICTION_TABLE - 1) / (FRICTION_REACH dx))`` (``V_0`` a particle's volume on the start
+    lattice): the log law's and Manning's coefficients (Manning's at a depth of one
+    spacing), the film sums, and the points per metre of ``sph.walls.friction_table``
+    (``sph.walls``, "Wall friction"; ``g`` (m/s^2) is the simulation's gravity)."""
     if manning_n is None:
         return None, True, NO_WALL_LAW
     n = float(manning_n) if isinstance(manning_n, numbers.Real) and not isinstance(manning_n, (bool, np.bool_)) \
@@ -69,9 +70,8 @@ def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int, g: float = 9.8
     if row <= 0.0:
         raise ValueError(f"rough walls (wall_manning_n) need a support wider than one spacing to read the water's "
                          f"depth; the scheme has rc = {scheme.rc_over_dx:g} dx (use rc_over_dx > 1)")
-    per_area = dx ** dim / (walls.wall_contact_length(scheme.kernel, scheme.rc_over_dx, dim) * dx)
-    f_log = walls.skin_friction(n, 0.5 * dx) * per_area
-    f_man = walls.manning_friction(n, dx, g) * per_area
+    f_log = walls.skin_friction(n, 0.5 * dx)
+    f_man = walls.manning_friction(n, dx, g)
     # a particle's volume on the start lattice: dx^d with continuity masses, 1 / sum W with
     # summation masses (geometry.build_particles); the depth is read in those volumes
     if scheme.density == CONTINUITY:
@@ -79,11 +79,12 @@ def wall_friction(manning_n, scheme: Scheme, dx: float, dim: int, g: float = 9.8
     else:
         from sph.geometry import lattice_sum
         vol = 1.0 / lattice_sum(scheme.kernel_density, scheme.rc_over_dx * dx, dx, dim)
-    return n, False, (f_log, f_man, row * vol, deep)
+    scale = (walls.FRICTION_TABLE - 1) / (walls.FRICTION_REACH * dx)
+    return n, False, (f_log, f_man, row * vol, deep, 1.0 / dx, scale)
 
 
 #: the force pass's friction law when the walls have no stated roughness (none)
-NO_WALL_LAW = (0.0, 0.0, 1.0, 2.0)
+NO_WALL_LAW = (0.0, 0.0, 1.0, 2.0, 0.0, 0.0)
 
 
 def _positive(name, v, allow_none=False):
@@ -148,6 +149,9 @@ class Simulation:
         self.h = 0.5 * self.rc
         self.wall_manning_n, self.wall_av, self.wall_law = wall_friction(wall_manning_n, scheme, self.dx, dim,
                                                                         float(np.linalg.norm(self.gravity)))
+        # the per-pair table of the wall a fluid particle covers (sph.walls.wall_cover)
+        self._wall_table_host = walls.friction_table(scheme.kernel, scheme.rc_over_dx, dim, self.dx) \
+            if self.wall_law[0] > 0.0 else np.zeros(walls.FRICTION_TABLE)
         if not (math.isfinite(skin) and 0.0 <= skin <= 1.0):
             raise ValueError(f"skin must be in [0, 1] (a fraction of rc), got {skin}")
         self.skin = skin * self.rc
@@ -176,6 +180,14 @@ class Simulation:
             raise ValueError("no fluid particles (is dx larger than the fluid block?)")
         if dim == 2 and particles.n and np.any(particles.pos[:, 1] != 0.0):
             raise ValueError("2D particles must lie in the x-z plane (y = 0)")
+        wall = particles.kind == BOUNDARY
+        if self.wall_law[0] > 0.0 and wall.any() and not np.any(particles.wall_depth[wall] > 0.0):
+            # the friction law reads the fluid's height above each wall particle's face:
+            # without the faces the walls would exert no friction at all
+            raise ValueError("rough walls (wall_manning_n) need each wall particle's face (its normal and depth "
+                             "below it): build the particles with sph.geometry.build_particles(..., "
+                             "wall_shape=<the void the walls bound>) or set Particles.wall_normal and "
+                             "wall_depth (sph.geometry.wall_feet)")
         self.emitters = list(emitters)
         self.absorbers = list(absorbers)
         for em in self.emitters:
@@ -215,6 +227,7 @@ class Simulation:
         pa = self.particles
         self.backend = new
         self.state = new.upload(pa)
+        self._wall_table = new.constant_array(self._wall_table_host)
         self.invalidate()
         self._evaluated = False
 
@@ -267,7 +280,8 @@ class Simulation:
                          s.kernel, self.rc, self.dim, s.eos, self.rho0, self.c0, self._walls, off, nbr)
         be.forces(pa.pos, pa.vel, pa.rho, be.reciprocal(pa.rho), pa.p, pa.m, pa.kind, pa.acc, g[0], g[1], g[2],
                   s.kernel, self.rc, self.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha,
-                  self.c0, self.wall_av, self.wall_law, self._moving, self._pairs)
+                  self.c0, self.wall_av, self.wall_law, self._wall_table, pa.wall_normal,
+                  pa.wall_depth, self._moving, self._pairs)
         self._evaluated = True
         self._stale = be.RESIDENT
 

@@ -46,40 +46,57 @@ shear stress of a fully rough wall, ``tau_w = rho C_f |u_t| u_t``:
 
 * ``C_f = (kappa / ln(30 y_ref / k_s))^2`` (the rough-wall log law evaluated at
   the first fluid row, ``y_ref = dx/2``), ``k_s = (21.1 n)^6`` m (Strickler's
-  ``n = k_s^(1/6) / 21.1``), ``kappa = 0.41``;
+  ``n = k_s^(1/6) / 21.1``), ``kappa = 0.41``; capped at ``(kappa / LOG_MIN)^2 = 0.042``,
+  where the first row lies within the roughness (see ``LOG_MIN``);
 * ``u_t``: the particle's velocity less its component along the wall normal,
   ``n_i = -sum_j grad W_ij / |sum_j grad W_ij|`` over its wall neighbours;
-* distributed by the kernel: ``a_i = -(C_f V_w / L_w) (sum_j W_ij) |u_t| u_t``
-  with ``V_w = dx^d`` and ``L_w`` the sum over the fluid rows above a flat wall
-  lattice of ``sum_j V_w W_ij`` times ``dx`` (``wall_contact_length``), so that
-  the fluid above a flat wall receives ``tau_w`` per unit area in all.  A film one
-  row deep receives 92.8 % (2D) or 93.9 % (3D) of it (the first row's share of ``L_w``).
-* ``C_f`` is capped at ``(kappa / LOG_MIN)^2 = 0.042``, where the first row lies within
-  the roughness (see ``LOG_MIN``).
+* how much wall a particle covers, ``omega_i`` (in wall patches of ``dx^(d-1)``): the
+  acceleration is ``a_i = -(C_f / dx) omega_i |u_t| u_t``, i.e. ``tau_w`` on each patch.
 
-That log law is right for a stream several particles deep.  A stream under a particle
-or two deep is different in two ways, and the law follows each (``film_sums``):
+The covered wall is read per pair, so that it does not depend on how high above the
+wall the particle rides (``wall_cover``).  Every wall particle knows the normal of the
+wall's face nearest to it and its depth below that face (``Particles.wall_normal``,
+``wall_depth``, from the shape's signed distance: ``sph.geometry.wall_feet``); from
+them, a fluid particle's height ``h`` above that wall particle's face plane.  A neighbour contributes
+``W_ij phi(h) / S(h)``, ``S(h)`` the kernel sum over a flat wall lattice seen from
+height ``h`` (``flat_wall_sum``), so that above any flat wall the contributions add
+up to ``phi(h)`` whatever ``h`` is, and at a corner to one patch of each wall.
+``phi = 1`` up to ``FRICTION_FULL`` spacings above the face, falling linearly to 0 at
+``FRICTION_REACH``: the first fluid row takes the wall's whole stress, the second (1.5
+spacings up on the start lattice) none.
+
+The law this replaces distributed the stress by the kernel sum itself,
+``sum_j W_ij``, calibrated on the start lattice (first row half a spacing up).  That
+sum falls steeply with height (``S(0.68 dx) / S(0.5 dx) = 0.70``, ``S(0.24 dx) /
+S(0.5 dx) = 1.5`` at Wendland C2, rc = 3 dx), and flowing water does not keep the
+start lattice's heights: in a straight roadway at uniform flow (``benchmarks/
+sph_uniform_flow.py``, dx 0.25 m) a stream 1.2 particles deep rode in one layer
+0.5-0.9 dx above the floor (mean 0.68 dx) and ran 11 % under Manning's normal depth,
+while a film half a particle deep sank to 0.1-0.4 dx (mean 0.24 dx) and ran 10 % over.
+
+A stream under a particle or two deep is different from a deep one in two ways, and
+the law follows each (``film_sums``):
 
 * the particle is the whole water column above its patch of wall, so the stress is
   the depth-averaged one, Manning's ``tau = rho g n^2 |u| u / y^(1/3)`` at the water's
   depth ``y`` (the mine's n means exactly this), not the log law's at ``dx/2``;
-* a film thinner than a particle is carried by particles spread over the wall with
+* a film thinner than a particle is carried by particles spread over the floor with
   gaps (a 0.15 m stream at dx 0.25 m covers 59 % of the floor), and each of them
-  must take the stress of the wall it covers, ``dx^(d-1) / phi`` rather than
-  ``dx^(d-1)``, ``phi = y / dx`` the coverage.
+  must take the stress of the floor it covers, ``dx^(d-1) / phi`` rather than
+  ``dx^(d-1)``, ``phi = y / dx`` the coverage.  This holds for the floor (faces whose
+  normal is along gravity: the part ``cos^2`` of each pair) and not for side walls:
+  a film ``y`` deep wets a side wall ``y`` high, and the particles beside it, ``phi /
+  dx`` of them per unit length, take one patch each.
 
 The depth seen by a particle comes from its fluid neighbours within rc,
 ``s_i = sum_(j != i) V_j (1 - r_ij^2 / rc^2)`` (``film_weight``), against the same sum
 over one full lattice row, ``y / dx = s_i / (s_row V_0)`` (``V_0`` a particle's volume on
 the start lattice, dx^d for continuity masses; ``s_row`` = 12.9 in 3D, 2.89
 in 2D at rc = 3 dx).  Up to one row the coefficient is ``max(C_f(log), g n^2 / y^(1/3))``
-and the friction is divided by the coverage ``y / dx`` (not below ``FILM_MIN``); from one
-row to the deep lattice's sum (``s_deep / s_row`` = 2.18 in 3D, 2.73 in 2D) it goes
-linearly to the log law's.  Measured in a straight roadway at uniform flow
-(docs/sph.md, "Rough walls in uniform flow", dx 0.25 m): the log law alone ran 22 %
-under Manning's normal depth of 0.19 m (n read 0.020 for 0.030); with the film terms
-the depths of 0.5-4 m^3/s streams, half a particle to 1.8 particles deep, lie within
--12 % and +11 % of Manning's (n read 0.025-0.035).
+and the floor's part is divided by the coverage ``y / dx`` (not below ``FILM_MIN``); from
+one row to the deep lattice's sum (``s_deep / s_row`` = 2.18 in 3D, 2.73 in 2D) it goes
+linearly to the log law's.  Measured in a straight roadway at uniform flow:
+docs/sph.md, "Rough walls in uniform flow".
 
 Without artificial viscosity at the walls the wall pressure alone stops fluid
 running into a wall: its normal damping, as well as its shear, is gone there.
@@ -93,6 +110,7 @@ import math
 from numba import njit
 
 from sph.kernels import w as kernel_w
+from sph.kernels import w_s as kernel_w_s
 
 EQ11 = 0
 EQ11_ADAMI = 1
@@ -185,24 +203,93 @@ def film_sums(rc_over_dx: float, dim: int) -> tuple[float, float]:
     return sums[0], (sum(sums) / sums[0] if sums[0] > 0 else 0.0)
 
 
-def wall_contact_length(kid: int, rc_over_dx: float, dim: int) -> float:
-    """``L_w / dx``: the sum over the fluid rows at heights (k + 1/2) dx above a flat
-    wall lattice (rows at -(l + 1/2) dx, ``layers`` deep, the spacing dx = 1) of each
-    row's kernel sum over the wall, ``sum_j dx^d W_ij``.  Wendland C2 at rc = 3 dx:
-    0.273 (2D), 0.267 (3D)."""
+#: the first fluid row takes the whole wall stress up to this height above the face
+#: (spacings); the law's share falls linearly from there to 0 at FRICTION_REACH, below
+#: the second row of the start lattice (1.5 spacings up)
+FRICTION_FULL = 1.05
+FRICTION_REACH = 1.45
+#: points of the tabulated per-pair normalisation (``friction_table``): linear
+#: interpolation on it is within 3e-4 of the exact normalisation over [0, FRICTION_REACH]
+FRICTION_TABLE = 48
+
+
+def flat_wall_sum(kid: int, rc_over_dx: float, dim: int, height: float, n_layers: int) -> float:
+    """``S(h)``: the kernel sum ``sum_j W(r_ij)`` (spacing 1) over a flat wall lattice of
+    ``n_layers`` layers at depths ``(l + 1/2)`` below its face, seen from ``height``
+    above the face, directly over a lattice point (the sum changes by under 0.2 % with
+    the lateral offset at rc = 3 dx).  Wendland C2 at rc = 3 dx, 3D: 0.446 / 0.250 /
+    0.087 at 0.1 / 0.5 / 1.0 spacings."""
     import numpy as np
     rc = float(rc_over_dx)
-    nl = layers(rc, 1.0)
     reach = int(math.ceil(rc))
     t = np.arange(-reach, reach + 1, dtype=float)
     plane = np.stack(np.meshgrid(t, t), -1).reshape(-1, 2) if dim == 3 else t.reshape(-1, 1)
+    h2 = (plane ** 2).sum(axis=1)
     total = 0.0
-    for k in range(nl):
-        for l in range(nl):
-            dz = (k + 0.5) + (l + 0.5)
-            for r in np.sqrt((plane ** 2).sum(axis=1) + dz * dz):
+    for l in range(n_layers):
+        dz = height + l + 0.5
+        for r in np.sqrt(h2 + dz * dz):
+            if r < rc:
                 total += kernel_w(kid, float(r), rc, dim)
     return total
+
+
+def layer_share(height: float) -> float:
+    """``phi(h)``: the share of a wall's stress a fluid particle ``h`` spacings above
+    the wall's face takes (1 up to ``FRICTION_FULL``, 0 from ``FRICTION_REACH``)."""
+    if height <= FRICTION_FULL:
+        return 1.0
+    if height >= FRICTION_REACH:
+        return 0.0
+    return (FRICTION_REACH - height) / (FRICTION_REACH - FRICTION_FULL)
+
+
+#: ``friction_table`` holds ``S(h)`` at no less than ``S(dx/2)`` over this: a kernel whose
+#: wall sum vanishes within FRICTION_REACH (the paper's spiky kernel at rc = 2 dx, at 1.5
+#: spacings) would otherwise weigh the few wall particles still in reach of a particle off
+#: a flat wall (at a corner) without bound.  Wendland C2 at rc = 3 dx never reaches it
+#: (S(1.45 dx) = S(dx/2) / 12.4)
+FRICTION_WEIGHT_MAX = 16.0
+
+
+def friction_table(kid: int, rc_over_dx: float, dim: int, dx: float):
+    """``phi(h) / S(h)`` (m^d, the physical kernel sum being ``S / dx^d``) at
+    ``h = k FRICTION_REACH dx / (FRICTION_TABLE - 1)``, k = 0 .. FRICTION_TABLE - 1:
+    the per-pair weight of ``wall_cover`` over the wall's kernel value (``S`` not below
+    ``S(dx/2) / FRICTION_WEIGHT_MAX``)."""
+    import numpy as np
+    n_layers = layers(rc_over_dx, 1.0)
+    s_min = flat_wall_sum(kid, rc_over_dx, dim, 0.5, n_layers) / FRICTION_WEIGHT_MAX
+    out = np.empty(FRICTION_TABLE)
+    for k in range(FRICTION_TABLE):
+        h = k * FRICTION_REACH / (FRICTION_TABLE - 1)
+        out[k] = layer_share(h) / max(flat_wall_sum(kid, rc_over_dx, dim, h, n_layers), s_min) * dx ** dim
+    return out
+
+
+@njit(cache=True, inline="always")
+def wall_cover(wall_law, table, kid, r, rc, sk, dx, dy, dz, nx, ny, nz, depth, gx, gy, gz, inv_g):
+    """What wall particle j (unit face normal ``(nx, ny, nz)`` towards the void, ``depth``
+    (m) below the face: ``Particles.wall_normal``, ``wall_depth``) adds to the wall fluid
+    particle i covers, as ``(floor part, side part)`` in patches of ``dx^(d-1)``:
+    ``W_ij phi(h) / S(h)``, ``h`` the height of i above j's face plane (``(dx, dy, dz) =
+    x_i - x_j``, ``r`` its length; ``sk`` the kernel's constant), split by the face's angle
+    to gravity (``cos^2``: floor; ``inv_g`` = 1 / |g|, 0 without gravity: all side).
+    ``wall_law[5]``: the table's points per metre of height (``simulation.wall_friction``);
+    ``table``: ``friction_table``.  A wall particle of depth 0 has no known face and adds
+    nothing."""
+    if depth <= 0.0:
+        return 0.0, 0.0
+    x = (dx * nx + dy * ny + dz * nz - depth) * wall_law[5]
+    if x < 0.0:          # within the face (rare: a particle pressed into the wall)
+        x = 0.0
+    k = int(x)
+    if k >= FRICTION_TABLE - 1:
+        return 0.0, 0.0
+    q = kernel_w_s(kid, r, rc, sk) * (table[k] + (x - k) * (table[k + 1] - table[k]))
+    c = (nx * gx + ny * gy + nz * gz) * inv_g
+    c2 = c * c
+    return q * c2, q * (1.0 - c2)
 
 
 def wall_id(name) -> int:

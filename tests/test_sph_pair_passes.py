@@ -24,10 +24,10 @@ TOL = 1e-12
 
 @njit
 def gather_forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu,
-                  alpha, wall_av, wall_f, active, off, nbr):
+                  alpha, wall_av, wall_law, table, normal, depth, active, off, nbr):
     for ii in range(active.shape[0]):
         cpu.forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg,
-                      laminar, mu, alpha, wall_av, wall_f, off, nbr)
+                      laminar, mu, alpha, wall_av, wall_law, table, normal, depth, off, nbr)
 
 
 @njit
@@ -68,7 +68,7 @@ def pair_and_gather(sim):
     _, _, _, _, _, lap, avc = cpu.forces_constants(s.kernel, sim.rc, sim.dim, s.alpha, sim.c0)
     gather_forces(pa.pos, pa.vel, pa.rho, inv, pa.p, pa.m, pa.kind, acc, g[0], g[1], g[2], s.kernel, sim.rc,
                   sim.dim, lap, avc, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim.wall_av, sim.wall_law,
-                  sim._moving, off, nbr)
+                  sim._wall_table, pa.wall_normal, pa.wall_depth, sim._moving, off, nbr)
     out = {"acc": (pa.acc[sim._moving].copy(), acc[sim._moving])}
     if sim.continuity:
         sim.density_rate()
@@ -117,7 +117,7 @@ def test_chunking_does_not_change_the_result_beyond_rounding():
         acc = np.zeros_like(pa.acc)
         cpu.forces(pa.pos, pa.vel, pa.rho, 1.0 / pa.rho, pa.p, pa.m, pa.kind, acc, g[0], g[1], g[2], s.kernel,
                    sim.rc, sim.dim, s.pressure_gradient, s.laminar, s.mu, s.alpha, sim.c0, sim.wall_av, sim.wall_law,
-                   sim._moving, hp)
+                   sim._wall_table, pa.wall_normal, pa.wall_depth, sim._moving, hp)
         res.append(acc[sim._moving])
     for a in res[1:]:
         assert np.abs(a - res[0]).max() <= TOL * np.abs(res[0]).max()

@@ -4,7 +4,7 @@
 ``drift``, ``energies``) over flat particle arrays, and the state and
 neighbour functions (``upload``, ``download``, ``sort_by_cell``,
 ``build_lists``, ``active_sets``, ``force_pairs``, ``max_displacement``,
-``copy``, ``reciprocal``); ``sph.Simulation`` only calls those.
+``copy``, ``constant_array``, ``reciprocal``); ``sph.Simulation`` only calls those.
 ``force_pairs`` gives the pairs the force and density-rate passes walk, in the
 backend's own form (the CPU: each pair once; CUDA: each particle's whole list).
 

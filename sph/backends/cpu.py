@@ -239,43 +239,57 @@ def force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi,
 
 
 @njit(**BODY)
-def wall_pair(wall_av, wall_f, alpha, kid, r, rc, sk, dwr, dx, dy, dz):
-    """What a wall neighbour j gives fluid particle i: ``(alpha of the pair, W_ij,
-    grad_i W_ij)``; the artificial viscosity only with ``wall_av``, the kernel sums of
-    the friction law (``wall_shear``) only with ``wall_f`` (the law's log-law
-    prefactor, ``wall_law[0]``) > 0."""
+def wall_pair(wall_av, wall_law, table, alpha, kid, r, rc, sk, dwr, dx, dy, dz, normal, depth, j, gx, gy, gz,
+              inv_g):
+    """What a wall neighbour j gives fluid particle i: ``(alpha of the pair, the floor and
+    side parts of the wall i covers, grad_i W_ij)``; the artificial viscosity only with
+    ``wall_av``, the friction law's sums (``wall_shear``, ``sph.walls.wall_cover``) only
+    with ``wall_law[0]`` > 0."""
     a = alpha if wall_av else 0.0
-    if wall_f > 0.0:
-        return a, kn.w_s(kid, r, rc, sk), dwr * dx, dwr * dy, dwr * dz
-    return a, 0.0, 0.0, 0.0, 0.0
+    if wall_law[0] > 0.0:
+        cf, cs = wl.wall_cover(wall_law, table, kid, r, rc, sk, dx, dy, dz, normal[j, 0], normal[j, 1],
+                               normal[j, 2], depth[j], gx, gy, gz, inv_g)
+        return a, cf, cs, dwr * dx, dwr * dy, dwr * dz
+    return a, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
 @njit(**BODY)
-def wall_shear(wsum, nx, ny, nz, u, v, w, wall_f):
+def inverse_norm(gx, gy, gz):
+    """1 / |g| (0 for no gravity)."""
+    g2 = gx * gx + gy * gy + gz * gz
+    return 1.0 / math.sqrt(g2) if g2 > 0.0 else 0.0
+
+
+@njit(**BODY)
+def wall_shear(floor, side, nx, ny, nz, u, v, w, coef, coverage):
     """Acceleration of a fluid particle from the rough-wall friction law
-    (``sph.walls``, "Wall friction"): ``-wall_f (sum_j W_ij) |u_t| u_t``, ``u_t`` the
-    velocity less its component along ``(nx, ny, nz) = sum_j grad W_ij`` over the wall
-    neighbours (the wall normal up to sign and length).  ``wall_f = C_f dx^d / L_w``, the
-    particle's coefficient (``film_friction``)."""
+    (``sph.walls``, "Wall friction"): ``-coef (floor / coverage + side) |u_t| u_t``, the
+    floor and side patches it covers (``sph.walls.wall_cover``), ``u_t`` the velocity
+    less its component along ``(nx, ny, nz) = sum_j grad W_ij`` over the wall neighbours
+    (the wall normal up to sign and length).  ``coef = C_f / dx`` and ``coverage``:
+    ``film_friction``."""
     g2 = nx * nx + ny * ny + nz * nz
-    if wsum <= 0.0 or g2 <= 0.0:
+    cover = floor / coverage + side
+    if cover <= 0.0 or g2 <= 0.0:
         return 0.0, 0.0, 0.0
     un = (u * nx + v * ny + w * nz) / g2
     tx = u - un * nx
     ty = v - un * ny
     tz = w - un * nz
-    k = -wall_f * wsum * math.sqrt(tx * tx + ty * ty + tz * tz)
+    k = -coef * cover * math.sqrt(tx * tx + ty * ty + tz * tz)
     return k * tx, k * ty, k * tz
 
 
 @njit(**BODY)
 def film_friction(sf, wall_law):
-    """``wall_f`` of ``wall_shear`` for a fluid particle whose fluid neighbours (itself
-    excluded) sum ``sf = sum_j V_j film_weight(r_ij)``: the depth it sees in spacings,
-    ``y = sf / (s_row V_0)`` (``V_0`` a particle's volume on the start lattice); up to one row Manning's stress at that depth (or the log law's if
-    larger) over the coverage ``y``; from one row to the deep lattice's sum, linearly to
-    the log law's (``sph.walls``, "Wall friction").
-    ``wall_law = (f_log, f_manning, s_row V_0, s_deep / s_row)`` (``simulation.wall_friction``)."""
+    """``(C_f / dx, coverage)`` of ``wall_shear`` for a fluid particle whose fluid
+    neighbours (itself excluded) sum ``sf = sum_j V_j film_weight(r_ij)``: the depth it
+    sees in spacings, ``y = sf / (s_row V_0)`` (``V_0`` a particle's volume on the start
+    lattice); up to one row Manning's C_f at that depth (or the log law's if larger) and
+    the coverage ``y``; from one row to the deep lattice's sum, linearly to the log law's,
+    coverage 1 (``sph.walls``, "Wall friction").
+    ``wall_law = (C_f log, C_f Manning at one spacing, s_row V_0, s_deep / s_row, 1 / dx, ...)``
+    (``simulation.wall_friction``)."""
     f_log = wall_law[0]
     f_man = wall_law[1]
     deep = wall_law[3]
@@ -286,21 +300,24 @@ def film_friction(sf, wall_law):
         f = f_man / y ** (1.0 / 3.0)
         if f < f_log:
             f = f_log
-        return f / y
+        return f * wall_law[4], y
     if y >= deep:
-        return f_log
+        return f_log * wall_law[4], 1.0
     top = f_man if f_man > f_log else f_log
-    return f_log + (top - f_log) * (deep - y) / (deep - 1.0)
+    return (f_log + (top - f_log) * (deep - y) / (deep - 1.0)) * wall_law[4], 1.0
 
 
 @njit(**BODY)
 def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu,
-              alpha, wall_av, wall_law, nbr_off, nbr):
+              alpha, wall_av, wall_law, table, normal, depth, nbr_off, nbr):
     """Acceleration of particle ``i`` summed over its whole list: the gather form, the
     CUDA backend's force pass (one GPU thread per particle).  The CPU evaluates each
     pair once instead (``forces``).  ``wall_av``: artificial viscosity acts with wall
     particles too; ``wall_law[0]`` > 0: the rough-wall friction law (``wall_shear``
-    with ``film_friction``), which also sums the fluid neighbours' ``film_weight``."""
+    with ``film_friction``), which also sums the fluid neighbours' ``film_weight`` and,
+    over the wall neighbours, the wall covered (``sph.walls.wall_cover``: ``table`` is
+    ``sph.walls.friction_table``, ``normal`` and ``depth`` the walls' faces,
+    ``Particles.wall_normal`` and ``wall_depth``)."""
     rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
     ki = kind[i]
     if ki != FLUID and ki != BUFFER:
@@ -317,7 +334,9 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
     ay = gy
     az = gz
     wall_f = wall_law[0]
-    wsum = 0.0
+    inv_g = inverse_norm(gx, gy, gz)
+    cfloor = 0.0
+    cside = 0.0
     nx = 0.0
     ny = 0.0
     nz = 0.0
@@ -329,8 +348,10 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
             continue
         a_ij = alpha
         if kind[j] == BOUNDARY:
-            a_ij, wj, gjx, gjy, gjz = wall_pair(wall_av, wall_f, alpha, kid, r, rc, sk, dwr, dx, dy, dz)
-            wsum += wj
+            a_ij, cf, cs, gjx, gjy, gjz = wall_pair(wall_av, wall_law, table, alpha, kid, r, rc, sk, dwr, dx, dy,
+                                                    dz, normal, depth, j, gx, gy, gz, inv_g)
+            cfloor += cf
+            cside += cs
             nx += gjx
             ny += gjy
             nz += gjz
@@ -344,7 +365,8 @@ def forces_at(i, pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, d
         ay += mj * sy
         az += mj * sz
     if wall_f > 0.0 and ki == FLUID:
-        fx, fy, fz = wall_shear(wsum, nx, ny, nz, ui, vi, wi, film_friction(sf, wall_law))
+        coef, coverage = film_friction(sf, wall_law)
+        fx, fy, fz = wall_shear(cfloor, cside, nx, ny, nz, ui, vi, wi, coef, coverage)
         ax += fx
         ay += fy
         az += fz
@@ -475,8 +497,8 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
 
 
 #: ``HalfPairs.buf`` columns with the friction law: the force, the fluid neighbours'
-#: film-weight sum, the wall kernel sum and the wall normal's three components
-FRICTION_COLUMNS = 8
+#: film-weight sum, the floor and side wall covered and the wall normal's three components
+FRICTION_COLUMNS = 9
 
 
 @njit(**BODY)
@@ -500,16 +522,17 @@ def rows_sum(buf, col, i, lo, base):
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha,
-                  c0, wall_av, wall_law, moving, hoff, hnbr, bounds, lo, base, buf, record, near_j, near_dwr, near_n):
+                  c0, wall_av, wall_law, table, normal, depth, moving, hoff, hnbr, bounds, lo, base, buf, record, near_j, near_dwr, near_n):
     """``forces`` over the half lists: chunk ``ch`` of the moving particles adds each
     pair's force to i in registers and to j in its own rows of ``buf``; then every
     moving particle's rows are summed in chunk order.  With the friction law, columns
-    3-7 of ``buf`` collect the fluid neighbours' film-weight sum (both ways) and the wall
+    3-8 of ``buf`` collect the fluid neighbours' film-weight sum (both ways) and the wall
     sums (i only); the friction needs the whole first sum, so it is applied with the
     rows' sums."""
     rc2, h, eta2, eps2, sk = pair_constants(kid, rc, dim)
     wall_f = wall_law[0]
     fric = wall_f > 0.0
+    inv_g = inverse_norm(gx, gy, gz)
     _, _, _, _, _, lap, avc = forces_constants(kid, rc, dim, alpha, c0)
     for ch in prange(bounds.shape[0] - 1):
         shift = base[ch] - lo[ch]          # row of particle j in this chunk's rows: shift + j
@@ -525,7 +548,8 @@ def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, 
             ax = 0.0
             ay = 0.0
             az = 0.0
-            wsum = 0.0
+            cfloor = 0.0
+            cside = 0.0
             nx = 0.0
             ny = 0.0
             nz = 0.0
@@ -543,8 +567,10 @@ def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, 
                 wall_j = kind[j] == BOUNDARY
                 a_ij = alpha
                 if wall_j:
-                    a_ij, wj, gjx, gjy, gjz = wall_pair(wall_av, wall_f, alpha, kid, r, rc, sk, dwr, dx, dy, dz)
-                    wsum += wj
+                    a_ij, cf, cs, gjx, gjy, gjz = wall_pair(wall_av, wall_law, table, alpha, kid, r, rc, sk, dwr,
+                                                            dx, dy, dz, normal, depth, j, gx, gy, gz, inv_g)
+                    cfloor += cf
+                    cside += cs
                     nx += gjx
                     ny += gjy
                     nz += gjz
@@ -570,10 +596,11 @@ def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, 
             buf[ri, 2] += az
             if fric:
                 buf[ri, 3] += sf
-                buf[ri, 4] += wsum
-                buf[ri, 5] += nx
-                buf[ri, 6] += ny
-                buf[ri, 7] += nz
+                buf[ri, 4] += cfloor
+                buf[ri, 5] += cside
+                buf[ri, 6] += nx
+                buf[ri, 7] += ny
+                buf[ri, 8] += nz
             if record:
                 near_n[ii] = c - hoff[ii]
     for ii in prange(moving.shape[0]):
@@ -582,10 +609,10 @@ def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, 
         ay = gy + rows_sum(buf, 1, i, lo, base)
         az = gz + rows_sum(buf, 2, i, lo, base)
         if fric and kind[i] == FLUID:
+            coef, coverage = film_friction(rows_sum(buf, 3, i, lo, base), wall_law)
             fx, fy, fz = wall_shear(rows_sum(buf, 4, i, lo, base), rows_sum(buf, 5, i, lo, base),
                                     rows_sum(buf, 6, i, lo, base), rows_sum(buf, 7, i, lo, base),
-                                    vel[i, 0], vel[i, 1], vel[i, 2],
-                                    film_friction(rows_sum(buf, 3, i, lo, base), wall_law))
+                                    rows_sum(buf, 8, i, lo, base), vel[i, 0], vel[i, 1], vel[i, 2], coef, coverage)
             ax += fx
             ay += fy
             az += fz
@@ -646,19 +673,20 @@ def _density_rate_pairs(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim,
 
 
 def forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-           wall_av, wall_law, active, pairs):
+           wall_av, wall_law, table, normal, depth, active, pairs):
     """Acceleration of fluid and buffer particles (``active``: gravity, pressure
     gradient, artificial and laminar viscosity, wall friction) in one pass over the
     half lists ``pairs`` (``force_pairs``), which with ``pairs.record`` also notes the
     pairs inside rc for ``density_rate``.  ``inv_rho = 1/rho`` is precomputed so that
     the pair loop multiplies.  ``active`` is the set ``pairs`` was built for, which it
-    keeps (``HalfPairs.moving``).  ``wall_av``, ``wall_law``: see ``forces_at``."""
+    keeps (``HalfPairs.moving``).  ``wall_av``, ``wall_law``, ``table``, ``normal``, ``depth``: see
+    ``forces_at``."""
     hp = pairs
     if wall_law[0] > 0.0 and hp.buf.shape[1] < FRICTION_COLUMNS:
         hp.buf = np.empty((hp.buf.shape[0], FRICTION_COLUMNS), dtype=np.float64)
     _forces_pairs(pos, vel, rho, inv_rho, p, m, hp.kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-                  wall_av, (float(wall_law[0]), float(wall_law[1]), float(wall_law[2]), float(wall_law[3])), hp.moving, hp.off, hp.nbr, hp.bounds, hp.lo, hp.base, hp.buf, hp.record, hp.near_j, hp.near_dwr,
-                  hp.near_n)
+                  wall_av, tuple(float(v) for v in wall_law), table, normal, depth, hp.moving, hp.off, hp.nbr, hp.bounds, hp.lo,
+                  hp.base, hp.buf, hp.record, hp.near_j, hp.near_dwr, hp.near_n)
 
 
 def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, fluid, moving, pairs):
@@ -880,6 +908,11 @@ def active_sets(kind, off):
 
 def copy(a):
     return a.copy()
+
+
+def constant_array(a):
+    """A float array the loops read and never write, in this backend's memory."""
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 # ---------------------------------------------------------------------------

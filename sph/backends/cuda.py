@@ -182,11 +182,11 @@ def wall_pressure_k(pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, eos_i
 
 @cuda.jit
 def forces_k(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg, laminar, mu, alpha,
-             wall_av, wall_law, active, nbr_off, nbr):
+             wall_av, wall_law, table, normal, depth, active, nbr_off, nbr):
     ii = cuda.grid(1)
     if ii < active.shape[0]:
         forces_at(active[ii], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc, pg,
-                  laminar, mu, alpha, wall_av, wall_law, nbr_off, nbr)
+                  laminar, mu, alpha, wall_av, wall_law, table, normal, depth, nbr_off, nbr)
 
 
 @cuda.jit
@@ -599,6 +599,11 @@ def max_displacement(pos, ref, kind) -> float:
     return math.sqrt(out.copy_to_host()[0])
 
 
+def constant_array(a):
+    """A float array the kernels read and never write, in device memory."""
+    return cuda.to_device(np.ascontiguousarray(a, dtype=np.float64))
+
+
 def copy(a):
     b = cuda.device_array_like(a)
     b.copy_to_device(a)
@@ -662,12 +667,13 @@ def wall_pressure(pos, rho, p, kind, wall_acc, gx, gy, gz, mode, kid, rc, dim, e
 
 
 def forces(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, pg, laminar, mu, alpha, c0,
-           wall_av, wall_law, active, pairs):
+           wall_av, wall_law, table, normal, depth, active, pairs):
     """``cpu.forces`` in gather form: ``pairs`` are the Verlet lists (``force_pairs``)."""
     nbr_off, nbr = pairs
     _, _, _, _, _, lap, avc = cpu.forces_constants(kid, rc, dim, alpha, c0)
     _launch(forces_k, active.shape[0], pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, dim, lap, avc,
-            pg, laminar, mu, alpha, wall_av, tuple(float(v) for v in wall_law), active, nbr_off, nbr)
+            pg, laminar, mu, alpha, wall_av, tuple(float(v) for v in wall_law), table, normal, depth, active,
+            nbr_off, nbr)
 
 
 def density_rate(pos, vel, rho, inv_rho, m, kind, drho, gz, kid, rc, dim, delta, rho0, c0, fluid, moving, pairs):
@@ -742,8 +748,8 @@ def signatures():
         "summation_density_k": [(P, A, K, A, A, i8, f8, f8, f8, f8, f8, i8, f8) + lists],
         "eos_k": [(A, K, A, i8, f8, f8, f8)],
         "wall_pressure_k": [(P, A, A, K, f8, f8, f8, i8, i8, f8, f8, f8, i8, f8, f8) + lists],
-        "forces_k": [(P, P, A, A, A, A, K, P, f8, f8, f8, i8, f8, i8, f8, f8, i8, i8, f8, f8, b1, t.UniTuple(f8, 4))
-                     + lists],
+        "forces_k": [(P, P, A, A, A, A, K, P, f8, f8, f8, i8, f8, i8, f8, f8, i8, i8, f8, f8, b1,
+                      t.UniTuple(f8, 6), A, P, A) + lists],
         "density_rate_k": [(P, P, A, A, A, K, A, i8, f8, i8, f8, f8, f8) + lists],
         "extrema_k": [(P, P, K, A)],
         "first_bad_k": [(P, P, A, P, K, f8, f8, b1, I)],

@@ -41,7 +41,8 @@ def setup(scheme, dim=2, dx=None, width=0.146, height=None, length=None, depth_y
     fluid = geo.fluid_block((0, 0, 0), (width, yw, height), dx, dim)
     tank_h = 1.5 * height
     walls = geo.tank_walls(np.zeros(3), np.array([length, yw, tank_h]), dx, nl, dim)
-    parts = geo.build_particles(fluid, walls, scheme, dx, dim, rho0, c0, G, surface_z=height)
+    parts = geo.build_particles(fluid, walls, scheme, dx, dim, rho0, c0, G, surface_z=height,
+                                wall_shape=geo.tank_shape(np.zeros(3), np.array([length, yw, tank_h]), dim))
     pad = (nl + 1) * dx
     dom = Domain(np.array([-pad, -pad if dim == 3 else 0.0, -pad]),
                  np.array([length + pad, yw + pad if dim == 3 else 0.0, 4.0 * height]))

@@ -26,7 +26,8 @@ def setup(scheme, dim=2, dx=0.01, depth=0.2, width=None, rho0=1000.0, dt_max=Non
     hi = np.array([width, yw, depth])
     fluid = geo.fluid_block(lo, hi, dx, dim)
     walls = geo.tank_walls(lo, np.array([width, yw, depth + 2 * dx]), dx, nl, dim)
-    parts = geo.build_particles(fluid, walls, scheme, dx, dim, rho0, c0, G, surface_z=depth)
+    parts = geo.build_particles(fluid, walls, scheme, dx, dim, rho0, c0, G, surface_z=depth,
+                                wall_shape=geo.tank_shape(lo, np.array([width, yw, depth + 2 * dx]), dim))
     pad = (nl + 1) * dx
     dom = Domain(lo - pad, np.array([width, yw, 1.5 * depth]) + pad)
     sim = Simulation(parts, scheme, dom, dim, dx, u_max=u_max, rho0=rho0, gravity=(0, 0, -G),

@@ -107,7 +107,7 @@ def setup(scheme, piece="straight", dim=3, dx=0.05, length=4.0, width=1.0, heigh
                          inflow_depth), dx, dim) if dim == 3 else \
         geo.fluid_block((x_face, 0, 0), (x_face + 2 * dx, 0, inflow_depth), dx, dim)
     parts = geo.build_particles(fl, walls, scheme, dx, dim, rho0, scheme.c0_factor * u_max, G,
-                                surface_z=inflow_depth, fluid_vel=(inflow_speed, 0.0, 0.0))
+                                surface_z=inflow_depth, fluid_vel=(inflow_speed, 0.0, 0.0), wall_shape=shape)
     pad = (nl + 2) * dx
     dom = Domain(lo - pad, hi + pad)
     if dim == 2:
