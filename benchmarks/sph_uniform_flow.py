@@ -10,8 +10,11 @@ steady, the mean depth and discharge over the last 15 s in 1 m slabs at 40, 55, 
 85 % of the roadway are compared with the normal depth of Manning's formula for the
 same roadway (``floodnet.geometry``, the network's own hydraulic radius): the depth
 error, and the n that gives the measured depth for the measured discharge.  A
-supercritical slope (2 %) keeps the outlet's drawdown from reaching the probes; a
-subcritical case (1 %) shows it.  Writes ``uniform_flow.json`` and ``uniform_flow.md``.
+supercritical slope (2 %) keeps the outlet's drawdown from reaching the probes; on the
+subcritical one (1 %) it reaches the last probe, so every case is also compared with the
+steady gradually-varied depth above the free outlet (``floodnet.geometry.backwater_depth``,
+the normal depth on the supercritical slopes).  Writes ``uniform_flow.json`` and
+``uniform_flow.md``.
 """
 from __future__ import annotations
 
@@ -39,7 +42,7 @@ AVG_S = 15.0
 #: (Q m^3/s, n, slope, roadway length m, duration s)
 CASES = {"q0.5": (0.5, 0.030, 0.02, 50.0, 60.0), "q1": (1.0, 0.030, 0.02, 50.0, 50.0),
          "q2": (2.0, 0.030, 0.02, 50.0, 45.0), "q4": (4.0, 0.030, 0.02, 50.0, 40.0),
-         "n0.015": (1.0, 0.015, 0.02, 50.0, 45.0), "s1": (1.0, 0.030, 0.01, 50.0, 55.0)}
+         "n0.015": (1.0, 0.015, 0.02, 50.0, 45.0), "s1": (1.0, 0.030, 0.01, 50.0, 90.0)}
 
 
 def normal_depth(q, n, slope, section=SECTION):
@@ -48,6 +51,15 @@ def normal_depth(q, n, slope, section=SECTION):
     from floodnet.geometry import normal_depth as network_normal_depth
     code, w, h, top = section.params
     return network_normal_depth(code, w, h, top, n, slope, q)
+
+
+def steady_depth(q, n, slope, distance, section=SECTION):
+    """The steady 1D depth (m) ``distance`` (m) above the free outlet: the drawdown curve
+    from the critical depth at the brink on a mild slope, the normal depth on a steep one
+    (``floodnet.geometry.backwater_depth``)."""
+    from floodnet.geometry import backwater_depth
+    code, w, h, top = section.params
+    return backwater_depth(code, w, h, top, n, slope, q, distance)
 
 
 def manning_n_of(depth, q, slope, section=SECTION):
@@ -86,26 +98,31 @@ def run_case(q, n, slope, length, duration, dx):
     v = np.array(means.take())
     depth, dis = v[0::2], v[1::2]
     yn = normal_depth(q, n, slope)
+    y1 = np.array([steady_depth(q, n, slope, (1.0 - f) * length) for f in PROBES])
     return {"q_m3s": q, "manning_n": n, "slope": slope, "length_m": length, "duration_s": duration, "dx_m": dx,
             "probes_m": [f * length for f in PROBES], "depth_m": depth.tolist(), "discharge_m3s": dis.tolist(),
             "normal_depth_m": yn, "depth_error": (depth / yn - 1).tolist(),
+            "steady_depth_m": y1.tolist(), "steady_error": (depth / y1 - 1).tolist(),
             "n_read": [manning_n_of(y, qq, slope) for y, qq in zip(depth, dis)],
             "depth_particles": float(yn / dx), "wall_s": wall, "steps": sim.steps, "particles": int(sim.particles.n)}
 
 
 def report(rows, facts):
     lines = [f"Measured {facts}.", "",
-             "| Q m³/s | n | slope | normal depth (particles) | SPH depth at 40 / 55 / 70 / 85 % | error | n read | steps | wall s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| Q m³/s | n | slope | normal depth (particles) | SPH depth at 40 / 55 / 70 / 85 % | error | "
+             "error against the steady 1D depth | n read | steps | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "error" in r:
-            lines.append(f"| {r['q_m3s']:g} | {r['manning_n']:g} | {r['slope']:g} | | {r['error']} | | | | |")
+            lines.append(f"| {r['q_m3s']:g} | {r['manning_n']:g} | {r['slope']:g} | | {r['error']} | | | | | |")
             continue
         d = " / ".join(f"{y:.3f}" for y in r["depth_m"])
         e = " / ".join(f"{100 * x:+.1f}" for x in r["depth_error"])
+        e1 = " / ".join(f"{100 * x:+.1f}" for x in r["steady_error"])
         nr = f"{np.median(r['n_read']):.4f}"
         lines.append(f"| {r['q_m3s']:g} | {r['manning_n']:g} | {r['slope']:g} | {r['normal_depth_m']:.3f} m "
-                     f"({r['depth_particles']:.2f}) | {d} m | {e} % | {nr} | {r['steps']} | {r['wall_s']:.0f} |")
+                     f"({r['depth_particles']:.2f}) | {d} m | {e} % | {e1} % | {nr} | {r['steps']} | "
+                     f"{r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
 
 
