@@ -433,7 +433,9 @@ def wall_feet(shape: Shape, pts, dx):
     the shape's signed distance ``d`` (positive in the rock) and a central-difference
     gradient (step dx / 1000); the foot, the nearest point of the face, is ``point +
     depth * normal``.  Both zero where the gradient is not defined (a point on a ridge of
-    the distance, equally near two faces whose normals differ by more than 120 degrees)."""
+    the distance, equally near two faces whose normals differ by more than 120 degrees); on
+    a gentler ridge (a 90-degree edge of the rock) the normal is the bisector of the two
+    faces'."""
     pts = np.asarray(pts, float).reshape(-1, 3)
     if len(pts) == 0:
         return np.zeros((0, 3)), np.zeros(0)

@@ -180,14 +180,6 @@ class Simulation:
             raise ValueError("no fluid particles (is dx larger than the fluid block?)")
         if dim == 2 and particles.n and np.any(particles.pos[:, 1] != 0.0):
             raise ValueError("2D particles must lie in the x-z plane (y = 0)")
-        wall = particles.kind == BOUNDARY
-        if self.wall_law[0] > 0.0 and wall.any() and not np.any(particles.wall_depth[wall] > 0.0):
-            # the friction law reads the fluid's height above each wall particle's face:
-            # without the faces the walls would exert no friction at all
-            raise ValueError("rough walls (wall_manning_n) need each wall particle's face (its normal and depth "
-                             "below it): build the particles with sph.geometry.build_particles(..., "
-                             "wall_shape=<the void the walls bound>) or set Particles.wall_normal and "
-                             "wall_depth (sph.geometry.wall_feet)")
         self.emitters = list(emitters)
         self.absorbers = list(absorbers)
         for em in self.emitters:
@@ -211,8 +203,20 @@ class Simulation:
             self._stale = False
         return self._particles
 
+    def _check_wall_faces(self, particles: Particles) -> None:
+        """Rough walls read the fluid's height above each wall particle's face: walls none
+        of whose particles has a face would exert no friction at all.  (Single wall
+        particles without one, on a ridge of the rock, exert none: ``geometry.wall_feet``.)"""
+        wall = particles.kind == BOUNDARY
+        if self.wall_law[0] > 0.0 and wall.any() and not np.any(particles.wall_depth[wall] > 0.0):
+            raise ValueError("rough walls (wall_manning_n) need each wall particle's face (its normal and depth "
+                             "below it): build the particles with sph.geometry.build_particles(..., "
+                             "wall_shape=<the void the walls bound>) or set Particles.wall_normal and "
+                             "wall_depth (sph.geometry.wall_feet)")
+
     @particles.setter
     def particles(self, value: Particles):
+        self._check_wall_faces(value)
         self._particles = value
         self._stale = False
         if hasattr(self, "state"):

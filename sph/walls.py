@@ -63,11 +63,20 @@ height ``h`` (``flat_wall_sum``), so that above any flat wall the contributions 
 up to ``phi(h)`` whatever ``h`` is, and at a corner to one patch of each wall.
 ``phi = 1`` up to ``FRICTION_FULL`` spacings above the face, falling linearly to 0 at
 ``FRICTION_REACH``: the first fluid row takes the wall's whole stress, the second (1.5
-spacings up on the start lattice) none.
+spacings up on the start lattice) none.  Each particle takes its own ``phi``: nothing makes
+the particles over one patch add up to one patch.  A column of rows a spacing apart takes
+one patch while its first row lies 0.45-1.05 dx up; were the first row of a stream two or
+more rows deep pressed below 0.45 dx, the second would take ``phi(h + 1)`` as well (a
+five-row slab lowered to 0.3 / 0.2 / 0.1 dx takes 1.37 / 1.62 / 1.87 x the stress).  The
+uniform-flow roadways never showed it: films sink to 0.1-0.4 dx but are one particle deep,
+and streams a row or more deep kept their first row at 0.5-0.9 dx.  Not handled either:
+wall particles on a 90-degree ridge of the rock (equally near two faces) take the
+bisector of the two faces as their face, and a particle pressed through the face plane
+(h < 0, rare) is read at h = 0, where it covers up to 1.4 patches.
 
 The law this replaces distributed the stress by the kernel sum itself,
 ``sum_j W_ij``, calibrated on the start lattice (first row half a spacing up).  That
-sum falls steeply with height (``S(0.68 dx) / S(0.5 dx) = 0.70``, ``S(0.24 dx) /
+sum falls steeply with height (``S(0.68 dx) / S(0.5 dx) = 0.72``, ``S(0.24 dx) /
 S(0.5 dx) = 1.5`` at Wendland C2, rc = 3 dx), and flowing water does not keep the
 start lattice's heights: in a straight roadway at uniform flow (``benchmarks/
 sph_uniform_flow.py``, dx 0.25 m) a stream 1.2 particles deep rode in one layer
@@ -209,7 +218,8 @@ def film_sums(rc_over_dx: float, dim: int) -> tuple[float, float]:
 FRICTION_FULL = 1.05
 FRICTION_REACH = 1.45
 #: points of the tabulated per-pair normalisation (``friction_table``): linear
-#: interpolation on it is within 3e-4 of the exact normalisation over [0, FRICTION_REACH]
+#: interpolation on it is within 6e-4 of the exact normalisation up to 0.9 dx, 1e-3 at 1.0 dx and
+#: 2.6e-3 at the kink of ``layer_share`` (FRICTION_FULL)
 FRICTION_TABLE = 48
 
 
@@ -245,9 +255,9 @@ def layer_share(height: float) -> float:
 
 
 #: ``friction_table`` holds ``S(h)`` at no less than ``S(dx/2)`` over this: a kernel whose
-#: wall sum vanishes within FRICTION_REACH (the paper's spiky kernel at rc = 2 dx, at 1.5
-#: spacings) would otherwise weigh the few wall particles still in reach of a particle off
-#: a flat wall (at a corner) without bound.  Wendland C2 at rc = 3 dx never reaches it
+#: wall sum falls to almost nothing within FRICTION_REACH (the paper's spiky kernel at
+#: rc = 2 dx: 1e-5 at 1.45 spacings, 0 at 1.5) would otherwise weigh the few wall particles
+#: still in reach of a particle off a flat wall (at a corner) without bound.  Wendland C2 at rc = 3 dx never reaches it
 #: (S(1.45 dx) = S(dx/2) / 12.4)
 FRICTION_WEIGHT_MAX = 16.0
 
@@ -274,7 +284,9 @@ def wall_cover(wall_law, table, kid, r, rc, sk, dx, dy, dz, nx, ny, nz, depth, g
     particle i covers, as ``(floor part, side part)`` in patches of ``dx^(d-1)``:
     ``W_ij phi(h) / S(h)``, ``h`` the height of i above j's face plane (``(dx, dy, dz) =
     x_i - x_j``, ``r`` its length; ``sk`` the kernel's constant), split by the face's angle
-    to gravity (``cos^2``: floor; ``inv_g`` = 1 / |g|, 0 without gravity: all side).
+    to gravity: ``cos^2`` of a face turned up against gravity is floor, the rest side (a
+    roof, a face turned down, is all side; ``inv_g`` = 1 / |g|, 0 without gravity: all
+    side).
     ``wall_law[5]``: the table's points per metre of height (``simulation.wall_friction``);
     ``table``: ``friction_table``.  A wall particle of depth 0 has no known face and adds
     nothing."""
@@ -288,7 +300,8 @@ def wall_cover(wall_law, table, kid, r, rc, sk, dx, dy, dz, nx, ny, nz, depth, g
         return 0.0, 0.0
     q = kernel_w_s(kid, r, rc, sk) * (table[k] + (x - k) * (table[k + 1] - table[k]))
     c = (nx * gx + ny * gy + nz * gz) * inv_g
-    c2 = c * c
+    # a film lies on the floor: a roof's stress is not divided by the film's coverage
+    c2 = c * c if c < 0.0 else 0.0
     return q * c2, q * (1.0 - c2)
 
 
