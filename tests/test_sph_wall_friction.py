@@ -162,23 +162,6 @@ def test_a_particle_covers_one_patch_of_each_wall_it_touches():
     assert abs(f) < 1e-12 and sd == pytest.approx(1.0, abs=3e-3)
 
 
-def test_a_roof_is_not_a_floor_to_a_film():
-    # a film's coverage divides the stress of the floor it lies on; a face turned down (a
-    # roof) is side wall to the law, whatever its angle to gravity
-    from sph.simulation import wall_friction
-    s = schemes.stable()
-    _, _, law = wall_friction(0.03, s, 1.0, 3)
-    table = walls.friction_table(s.kernel, s.rc_over_dx, 3, 1.0)
-    t = np.arange(-5, 6) + 0.5
-    X, Y = np.meshgrid(t, t, indexing="ij")
-    for up in (1.0, -1.0):
-        pts = np.vstack([np.c_[X.ravel(), Y.ravel(), np.full(X.size, -(l + 0.5) * up)] for l in range(3)])
-        faces = (np.tile([0.0, 0.0, up], (len(pts), 1)), np.repeat(np.arange(3) + 0.5, X.size))
-        f, sd = cover(law, table, (0.0, 0.0, 0.5 * up), pts, faces, s.kernel, s.rc_over_dx)
-        floor, side = (f, sd) if up > 0 else (sd, f)
-        assert floor == pytest.approx(1.0, abs=3e-3) and abs(side) < 1e-12
-
-
 def test_rough_walls_without_feet_are_refused():
     from sph.particles import Particles
     sim = slab_on_floor(3, 1, (1.0, 0.0, 0.0), 0.03)
