@@ -74,9 +74,10 @@ wall particles on a 90-degree ridge of the rock (equally near two faces) take th
 bisector of the two faces as their face, and a particle pressed through the face plane
 (h < 0, rare) is read at h = 0, where it covers up to 1.4 patches.  A roof (a face turned
 down) counts as floor, so a sparse particle against it has its stress divided by the
-coverage too (up to 10 x); making it side wall changes the faces beyond the stubs' open ends
-of a sloped piece by |cos| <= 0.02 and, through that rounding-level change, moved the fork's
-hybrid split by 0.016 (docs/hybrid.md): not done before the study could be rerun.
+coverage too (up to 10 x); making it side wall also changes the faces of a sloped piece that
+turn slightly down (cosines 0.002-0.024, 527 of the fork patch's 9,436 wall particles) and,
+through that small change, moved the fork's hybrid split by 0.016 (docs/hybrid.md): not done
+before the study could be rerun.
 
 The law this replaces distributed the stress by the kernel sum itself,
 ``sum_j W_ij``, calibrated on the start lattice (first row half a spacing up).  That
