@@ -60,7 +60,8 @@ wall's face nearest to it and its depth below that face (``Particles.wall_normal
 them, a fluid particle's height ``h`` above that wall particle's face plane.  A neighbour contributes
 ``W_ij phi(h) / S(h)``, ``S(h)`` the kernel sum over a flat wall lattice seen from
 height ``h`` (``flat_wall_sum``), so that above any flat wall the contributions add
-up to ``phi(h)`` whatever ``h`` is, and at a corner to one patch of each wall.
+up to ``phi(h)`` whatever ``h`` is, and at a corner to about one patch of each wall
+(0.93 + 0.93 half a spacing from both).
 ``phi = 1`` up to ``FRICTION_FULL`` spacings above the face, falling linearly to 0 at
 ``FRICTION_REACH``: the first fluid row takes the wall's whole stress, the second (1.5
 spacings up on the start lattice) none.  Each particle takes its own ``phi``: nothing makes
@@ -196,6 +197,17 @@ def film_weight(r2, rc2):
     return 1.0 - r2 / rc2
 
 
+def _row_offsets(rc: float, dim: int):
+    """``(reach, squared in-row distances)`` of the points of one lattice row (spacing 1)
+    within ``reach = ceil(rc)`` of a point of it along each axis: a plane in 3D, a line
+    in 2D (the x-z plane's rows run along x)."""
+    import numpy as np
+    reach = int(math.ceil(rc))
+    t = np.arange(-reach, reach + 1, dtype=float)
+    plane = np.stack(np.meshgrid(t, t), -1).reshape(-1, 2) if dim == 3 else t.reshape(-1, 1)
+    return reach, (plane ** 2).sum(axis=1)
+
+
 def film_sums(rc_over_dx: float, dim: int) -> tuple[float, float]:
     """``(s_row, s_deep / s_row)``: for a particle of the first fluid row over a flat
     wall lattice (spacing 1, volumes 1), its fluid neighbours' ``film_weight`` sum over
@@ -204,10 +216,7 @@ def film_sums(rc_over_dx: float, dim: int) -> tuple[float, float]:
     (2.89, 2.73) in 2D."""
     import numpy as np
     rc = float(rc_over_dx)
-    reach = int(math.ceil(rc))
-    t = np.arange(-reach, reach + 1, dtype=float)
-    plane = np.stack(np.meshgrid(t, t), -1).reshape(-1, 2) if dim == 3 else t.reshape(-1, 1)
-    h2 = (plane ** 2).sum(axis=1)
+    reach, h2 = _row_offsets(rc, dim)
     sums = []
     for k in range(reach + 1):
         r2 = h2 + k * k
@@ -236,10 +245,7 @@ def flat_wall_sum(kid: int, rc_over_dx: float, dim: int, height: float, n_layers
     0.087 at 0.1 / 0.5 / 1.0 spacings."""
     import numpy as np
     rc = float(rc_over_dx)
-    reach = int(math.ceil(rc))
-    t = np.arange(-reach, reach + 1, dtype=float)
-    plane = np.stack(np.meshgrid(t, t), -1).reshape(-1, 2) if dim == 3 else t.reshape(-1, 1)
-    h2 = (plane ** 2).sum(axis=1)
+    _, h2 = _row_offsets(rc, dim)
     total = 0.0
     for l in range(n_layers):
         dz = height + l + 0.5

@@ -162,7 +162,7 @@ def test_a_particle_covers_one_patch_of_each_wall_it_touches():
     assert abs(f) < 1e-12 and sd == pytest.approx(1.0, abs=3e-3)
 
 
-def test_rough_walls_without_feet_are_refused():
+def test_rough_walls_without_faces_are_refused():
     from sph.particles import Particles
     sim = slab_on_floor(3, 1, (1.0, 0.0, 0.0), 0.03)
     pa = sim.particles
