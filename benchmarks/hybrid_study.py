@@ -336,14 +336,17 @@ def main():
                          "the study's rows as a refined reference (16 x the cost per halving)")
     ap.add_argument("--refine-hybrid", action="store_true",
                     help="with --refine: run the online hybrid at that spacing too (its patch's SPH), kept as "
-                         "'refined hybrid, dx DX' and compared with the refined full-3D")
+                         "'refined hybrid, dx DX' and compared with the refined full-3D (a refined full-3D "
+                         "already in --out is kept, not run again)")
     args = ap.parse_args()
     if args.refine:
         out = json.loads(Path(args.out).read_text())
         for name in args.scenes:
             mine, node = scene(name)
             points, _ = probe_points(mine, node)
-            runs = [("full-3D", lambda: run_full3d(mine, node, points, args.duration, args.refine))]
+            runs = []
+            if not (args.refine_hybrid and f"refined full-3D, dx {args.refine:g}" in out["scenes"][name]):
+                runs.append(("full-3D", lambda: run_full3d(mine, node, points, args.duration, args.refine)))
             if args.refine_hybrid:
                 runs.append(("hybrid", lambda: run_hybrid(mine, node, points, args.duration, args.refine,
                                                           args.interval)))

@@ -128,6 +128,8 @@ class Patch:
     probe_depth: list = field(default_factory=list)
     peak_particles: int = 0
     handed_m3: float = 0.0       # water put into the patch node on closing (m^3)
+    inflow_keep_m3: float = 0.0  # table after an online patch: water left at the inflow interface node (m^3)
+    pending: tuple | None = None  # online: the interval's crossings, judged once the network has run it
     observers: list = field(default_factory=list)   # online: more observers of the SPH run (a study's probes)
 
     @property
@@ -373,7 +375,7 @@ class HybridModel:
             p.frames.append((fr, row))
 
     def _interval(self, t0: float, t1: float):
-        net, dt = self.net, t1 - t0
+        net = self.net
         rates, resume = {}, []
         for p in self.patches:
             if not p.online:
@@ -422,6 +424,15 @@ class HybridModel:
             for i in p.interfaces:
                 got = float(net.node_inflow[i.net_index])
                 i.net_m3 = got
+            if p.pending is not None:
+                inrush_vol, intake, v_before, w_out, dt_p, t_p = p.pending
+                p.pending = None
+                if inrush_vol is not None:
+                    delivered = inrush_vol
+                else:
+                    inflow = next(i for i in p.interfaces if i.role == "inflow")
+                    delivered = intake + float(net.V[inflow.net_index]) - v_before
+                self._watch_steady(p, delivered, w_out, dt_p, t_p)
             if p.online and p.mode == "online":
                 self._network_to_patch(p)
                 self._haz.update_node(self.mine.node_index()[p.node], t1, p.node_depth, p.node_speed)
@@ -452,6 +463,9 @@ class HybridModel:
                 self._inflow_direct += vol
                 p.carry_m3 += vol
             return {i.net_node: 0.0 for i in p.interfaces}
+        # the inflow interface node's water before this interval: with what the emitter
+        # took, it gives what the network delivered there (``_watch_steady``)
+        v_before = float(self.net.V[inflow.net_index]) if inflow is not None else 0.0
         speed = min(max(owed, 0.0) / (em.face_area * dt), sim.u_max)
         em.set_speed(speed)
         m_em0 = em.mass_emitted
@@ -504,14 +518,23 @@ class HybridModel:
         vals = p.means.take()
         p.probe_depth = vals[0::2]
         p.node_depth, p.node_speed = detail.node_water(p.piece, p.sim.fluid())
-        self._watch_steady(p, emitted - back, {i.roadway: i.last_rate * dt for i in p.interfaces
-                                               if i.role == "outflow"}, dt, t1)
+        p.pending = (vol if p.inrush is not None else None, emitted - back, v_before,
+                     {i.roadway: i.last_rate * dt for i in p.interfaces if i.role == "outflow"}, dt, t1)
         return rates
 
     def _watch_steady(self, p: Patch, w_in: float, w_out: dict, dt: float, t1: float):
         """Windows of the patch's in- and outflow; two quasi-steady windows in a row (as
         ``closure.measure`` judges them) make the patch's state a closure measurement, and
-        the node goes on with that junction table instead of SPH."""
+        the node goes on with that junction table instead of SPH.
+
+        ``w_in`` (m^3) is the water that reached the patch over the interval: the inrush's
+        volume, or what the network delivered to the inflow interface node (what the
+        emitter took plus what the node gained). Not what the emitter injected: that comes
+        in whole layers of particles (0.375 m^3 at the fork's face at dx 0.25 m: a 5 s
+        window of 1 m^3/s read 0.975 or 1.05 m^3/s), and a table started at such a rate
+        releases it, draining its water into the roadways beyond for as long as its
+        residence time (measured on the fork: 1.06-1.11 m^3/s at the switch, 1.04 over the
+        next 20 s, for 1.00 coming in)."""
         from .closure import STEADY_OUTFLOW, STEADY_SHARE, WINDOW_S, ClosureEntry
         if not self.steady_handoff:
             return
@@ -527,18 +550,26 @@ class HybridModel:
         q_in, tot = win["in"] / win["t"], out.sum() / win["t"]
         share = out / out.sum() if out.sum() > 0 else out
         prev = win.get("prev")
-        steady = (prev is not None and q_in > 0 and abs(tot / q_in - 1.0) < STEADY_OUTFLOW
+        passed = tot / q_in if q_in > 0 else 0.0
+        # both windows pass on their inflow: with the inflow counted exactly, the second
+        # window alone would call a patch whose outflow is still rising steady (a steep
+        # heading's from dry at 10 s, its first window's outflow a part of its inflow)
+        steady = (prev is not None and q_in > 0 and abs(passed - 1.0) < STEADY_OUTFLOW
+                  and abs(prev["passed"] - 1.0) < STEADY_OUTFLOW
                   and abs(prev["q"] / q_in - 1.0) < STEADY_OUTFLOW
                   and np.max(np.abs(share - prev["share"]), initial=0.0) < STEADY_SHARE)
-        p.window = {"t": 0.0, "in": 0.0, "out": {}, "prev": {"q": q_in, "share": share}}
+        p.window = {"t": 0.0, "in": 0.0, "out": {}, "prev": {"q": q_in, "share": share, "passed": passed}}
         if not steady:
             return
         from .closure import JunctionTable, Surrogate, entry_key
         down = self._downstream(p)
         k_in = [s.roadway for s in p.piece.stubs].index(p.piece.inflow_stub.roadway) \
             if p.piece.inflow_stub is not None else None
+        # the table holds what the surrogate starts with (the patch's water and what is
+        # owed to its emitter), so that it releases q_in from the first interval
+        water = p.water_m3
         e = ClosureEntry(q_in=q_in, shares={r: float(x) for r, x in zip(names, share)},
-                         stored_m3=p.sim.energies()["mass_kg"] / RHO0, node_depth_m=p.node_depth,
+                         stored_m3=water, node_depth_m=p.node_depth,
                          inflow_depth_m=p.probe_depth[k_in] if k_in is not None else p.node_depth,
                          downstream_depth_m={r: d for r, (d, _) in down.items()}, steady=True,
                          sim_time_s=p.sim.t, wall_s=p.wall_s,
@@ -551,7 +582,12 @@ class HybridModel:
         p.table = JunctionTable()
         p.table.add(e)
         # the patch's water (and inrush water owed to its emitter) stays the node's
-        p.surrogate = Surrogate(p.table, stored_m3=p.water_m3, q_smooth=q_in)
+        p.surrogate = Surrogate(p.table, stored_m3=water, q_smooth=q_in)
+        # the water the patch left at its inflow interface node (whole emitter layers and
+        # 1.5 more, ``_available_at_inflow``) stays there: taken at once by the table, it
+        # would lower the end of the roadway feeding the node and drain it into the table
+        inflow = next((i for i in p.interfaces if i.role == "inflow"), None)
+        p.inflow_keep_m3 = float(self.net.V[inflow.net_index]) if inflow is not None else 0.0
         p.q_smooth = q_in
         p.q_min = detail.smallest_inflow(p.piece, self.dx)
         p.carry_m3 = 0.0
@@ -732,7 +768,7 @@ class HybridModel:
             self._inflow_direct += w_in
         else:
             i = next(i for i in p.interfaces if i.role == "inflow")
-            w_in = max(float(net.V[i.net_index]), 0.0)
+            w_in = max(float(net.V[i.net_index]) - p.inflow_keep_m3, 0.0)
             i.sph_m3 -= w_in
             i.last_rate = -w_in / dt
             i.series.append((t1, i.last_rate))

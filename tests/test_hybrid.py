@@ -414,6 +414,27 @@ def test_a_closure_patch_conserves_water_and_reuses_its_measurement(closure_cach
     np.testing.assert_array_equal(h2.snapshot().node_depth, h.snapshot().node_depth)
 
 
+def test_a_patch_that_becomes_a_table_takes_the_inflow_that_reached_it_not_whole_emitter_layers():
+    # The emitter injects whole layers of particles (0.375 m^3 at this face), so what it
+    # took over a 5 s window of a steady 1 m^3/s reads 0.975 or 1.05 m^3/s. A table
+    # started at such a rate releases it until its stored water has drained (the fork of
+    # benchmarks/hybrid_study.py: 1.06-1.11 m^3/s at the switch, 1.04 over the next 20 s for
+    # 1.00 coming in). The windows count the water that reached the patch instead: here
+    # the inrush's own volume.
+    h = hybrid(heading(), 45.0)
+    p = h.patches[0]
+    assert p.switched_at is not None and p.phase == "table"
+    (e,) = p.measurements
+    # the inrush's rate to rounding (a sum of ten 0.5 s volumes of a constant 1 m^3/s)
+    assert e.q_in == pytest.approx(1.0, rel=1e-12)
+    # the table holds what the patch held: its water and what was owed to its emitter
+    assert e.stored_m3 > 1.0
+    # and the water is still counted once: each crossing by both sides, the whole balance
+    (itf,) = p.interfaces
+    assert abs(itf.mismatch_m3) <= 1e-12 * h.inflow_volume
+    assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
+
+
 # ---------------------------------------------------------------------- cutting a roadway
 def test_cutting_a_roadway_keeps_its_floor_its_length_and_its_losses():
     from mines.edit import cut_roadway
