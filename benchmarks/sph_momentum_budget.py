@@ -3,8 +3,8 @@
     NUMBA_NUM_THREADS=2 python benchmarks/sph_momentum_budget.py [--dx 0.25] [--spin-up 90]
         [--snapshots 20] [--out DIR]
 
-The heading of ``benchmarks/hybrid_study.py`` (1 m^3/s entering at the dead end of a level
-25 m roadway, 3.6 m x 3.0 m, rock of Manning n 0.030, a free outlet), full-3D SPH from dry
+The heading of ``benchmarks/hybrid_study.py`` (1 m^3/s entering at the dead end of a nearly
+level 25 m roadway (0.2 % fall), 3.6 m x 3.0 m, rock of Manning n 0.030, a free outlet), full-3D SPH from dry
 to a steady state, then ``--snapshots`` states 0.5 s apart. At each, the force pass is
 evaluated twice on the same state, with the rough-wall law and without it: the difference
 is the wall friction the law applies; a third evaluation without the artificial and laminar
@@ -16,8 +16,11 @@ gravity). Summed over the particles of a control volume from S_A to S_B m along 
   measured area A and discharge (R with the side walls, as floodnet's);
 * the pressure push against the hydrostatic one on the control volume's end faces,
   rho g W (y_A^2 - y_B^2) / 2 (a rectangle; y the slab-mean depths there);
-* the change of momentum flux rho Q^2 / A between the ends, which the forces and
-  gravity along the floor must make up in a steady state (the residual says how steady).
+* the change of momentum flux rho Q^2 / A between the ends (a uniform speed across the
+  section), which the forces and gravity along the floor must make up in a steady state
+  (the residual says how steady, and how far from uniform the speed is).
+
+CPU backend (the host particles are the state).
 
 Prints the table and writes ``DIR/momentum_budget_dx{DX}.json`` and ``.md``.
 """
@@ -48,7 +51,8 @@ def slab_sums(sim, shape, width, edges, law_off):
     (m^4/s: sum of V u_t), and the friction, viscosity, pressure and gravity forces (N,
     along the roadway), at the simulation's current state."""
     pa = sim.particles
-    fl = pa.kind == 0
+    # the integrator's own forces (at its half-step velocities), put back afterwards
+    acc0 = pa.acc.copy()
     sim.evaluate()
     a_law = pa.acc.copy()
     law, scheme = sim.wall_law, sim.scheme
@@ -62,7 +66,8 @@ def slab_sums(sim, shape, width, edges, law_off):
         a_p = pa.acc.copy()
     finally:
         sim.wall_law, sim.scheme = law, scheme
-    sim.evaluate()              # the state's own forces back for the next step
+        pa.acc[:] = acc0
+    fl = pa.kind == 0
     s, a, _ = shape.local(pa.pos)
     t = shape.t
     g_t = float(sim.gravity @ t)
@@ -148,7 +153,7 @@ def main():
            "steps": sim.steps, "machine": machine_facts(), "load": load_average(),
            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), **b}
     lines = [f"Momentum budget of the full-3D heading, dx {args.dx:g} m, {b['from_m']:.1f}-{b['to_m']:.1f} m from "
-             f"the dead end, mean of {args.snapshots} states over {args.spin_up:g}-"
+             f"the dead end, mean of {args.snapshots} states at {args.spin_up + 0.5:g}-"
              f"{args.spin_up + 0.5 * args.snapshots:g} s ({res['date']}):", "",
              "| force along the roadway (N) | SPH | 1D | SPH / 1D |", "|---|---|---|---|",
              f"| wall friction | {b['friction_n']:.0f} | {b['manning_friction_n']:.0f} (Manning, n {hs.N_ROCK:g}) | "

@@ -523,9 +523,10 @@ class HybridModel:
         return rates
 
     def _watch_steady(self, p: Patch, w_in: float, w_out: dict, dt: float, t1: float):
-        """Windows of the patch's in- and outflow; two quasi-steady windows in a row (as
-        ``closure.measure`` judges them) make the patch's state a closure measurement, and
-        the node goes on with that junction table instead of SPH.
+        """Windows of the patch's in- and outflow; two quasi-steady windows in a row (each
+        passing its inflow on to 5 %, the inflow and the shares unchanged between them) make
+        the patch's state a closure measurement, and the node goes on with that junction
+        table instead of SPH.
 
         ``w_in`` (m^3) is the water that reached the patch over the interval: the inrush's
         volume, or what the network delivered to the inflow interface node (what the
@@ -566,7 +567,8 @@ class HybridModel:
         k_in = [s.roadway for s in p.piece.stubs].index(p.piece.inflow_stub.roadway) \
             if p.piece.inflow_stub is not None else None
         # the table holds what the surrogate starts with (the patch's water and what is
-        # owed to its emitter), so that it releases q_in from the first interval
+        # owed to its emitter: at an inrush, up to a layer of particles more than the fluid
+        # that ``closure.measure`` stores), so that it releases q_in from the first interval
         water = p.water_m3
         e = ClosureEntry(q_in=q_in, shares={r: float(x) for r, x in zip(names, share)},
                          stored_m3=water, node_depth_m=p.node_depth,
@@ -583,11 +585,14 @@ class HybridModel:
         p.table.add(e)
         # the patch's water (and inrush water owed to its emitter) stays the node's
         p.surrogate = Surrogate(p.table, stored_m3=water, q_smooth=q_in)
-        # the water the patch left at its inflow interface node (whole emitter layers and
-        # 1.5 more, ``_available_at_inflow``) stays there: taken at once by the table, it
-        # would lower the end of the roadway feeding the node and drain it into the table
+        # the water the patch keeps at its inflow interface node (its backwater there and
+        # 1.5 emitter layers, ``_available_at_inflow``) stays there: taken at once by the
+        # table, it would lower the end of the roadway feeding the node and drain it into
+        # the table. What the emitter would have taken next (the last interval's delivery)
+        # is the table's.
         inflow = next((i for i in p.interfaces if i.role == "inflow"), None)
-        p.inflow_keep_m3 = float(self.net.V[inflow.net_index]) if inflow is not None else 0.0
+        p.inflow_keep_m3 = float(self.net.V[inflow.net_index]) - self._available_at_inflow(p, inflow) \
+            if inflow is not None else 0.0
         p.q_smooth = q_in
         p.q_min = detail.smallest_inflow(p.piece, self.dx)
         p.carry_m3 = 0.0
@@ -597,7 +602,7 @@ class HybridModel:
 
     def _available_at_inflow(self, p: Patch, i: Interface) -> float:
         """Water (m^3) the inflow interface node holds above the level the patch keeps
-        there, less one layer of emitter particles."""
+        there, less 1.5 layers of emitter particles."""
         net = self.net
         v = i.net_index
         keep = 0.0
@@ -817,6 +822,7 @@ class HybridModel:
 
     def _hand_over(self, p: Patch, resume_inrush: bool = True):
         net = self.net
+        p.pending = None
         if p.mode == "closure":
             if p.phase == "table":
                 v = self.cut_mine.node_index()[p.node]
