@@ -220,12 +220,46 @@ def upwind_depth(f, up, net, eta, ymean):
     a roadway cell's mean depth (its volume over its length, as a section depth), so
     that uniform flow on a slope stays uniform and a wedge of water in the low end of a
     sloping cell still drains; never more than the water standing over the face invert.
-    From a node: the water over the face invert (a node holds the half segments of its
-    roadways, so its floor may lie above or below the invert)."""
-    over_invert = eta[up] - net[1][2][f]
+    From a node, the same for the node's half segment of the face's roadway
+    (``node_face_depth``): the node holds it at one level, which over a floor falling
+    towards the face stands deeper at the face than the stream it holds. Taking the
+    water over the face invert there gave the first face of a 2 % roadway fed at its
+    head 20 % too much area at 5 m cells, and its first cell stood 7 % over the normal
+    depth (tests/test_floodnet_analytic.py)."""
+    fz = net[1][2]
+    over_invert = eta[up] - fz[f]
     if up < len(net[5]):
-        return over_invert
+        rd = net[1][12][f]
+        f0 = net[2][2][rd]
+        n = net[2][1][rd]
+        if n == 0:
+            # one face between two nodes: no cell to tell the floor's slope by
+            return over_invert
+        # the roadway's floor is linear, its faces a segment apart: its end invert lies
+        # half a segment beyond the end face
+        z_end = 2.0 * fz[f] - (fz[f + 1] if f == f0 else fz[f - 1])
+        return node_face_depth(eta[up], z_end, fz[f])
     return min(over_invert, ymean[up])
+
+
+@jit
+def node_face_depth(level, z_end, z_face):
+    """Mean depth (m) of water standing at ``level`` over a node's half segment of a
+    roadway, whose floor runs straight from the roadway's end invert ``z_end`` to the
+    end face's invert ``z_face`` (m): the half segment's volume over its length, as a
+    rectangle's depth. Where the floor rises towards the face (or is level) the water
+    over the face invert, as before: water ponded at the node does not reach a face
+    above it."""
+    d_face = level - z_face
+    if not z_face < z_end:
+        return d_face
+    if d_face <= 0.0:
+        return d_face
+    d_end = level - z_end
+    if d_end >= 0.0:
+        return 0.5 * (d_end + d_face)
+    # a wedge at the face's end of the half segment
+    return d_face * d_face / (2.0 * (d_face - d_end))
 
 
 @jit

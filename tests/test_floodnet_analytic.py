@@ -83,6 +83,46 @@ def test_steady_uniform_flow_has_manning_normal_depth():
     assert abs(fm.Q[f_mid] - q) <= 1e-3 * q
 
 
+@pytest.mark.parametrize("slope", [0.01, 0.02, 0.05])
+def test_a_stream_down_a_slope_keeps_its_normal_depth_through_a_junction_and_at_its_head(slope):
+    # 0.5 m3/s down 120 m of a 3.6 m roadway (n = 0.03) cut into two roadways at a junction
+    # halfway, fed at its head node: mild (1 %), near critical (2 %: normal 0.1239 m, critical
+    # 0.1253 m) and steep (5 %). Past the head the flow is uniform, so every cell's mean depth,
+    # the junction's depth and the head node's depth are Manning's normal depth. A node holds
+    # the half segments of its roadways at one level; where its faces took the water over
+    # their invert from that level, a stream running down past a node met 20 % (2 %) to 40 %
+    # (5 %) too much face area there, and the junction read 3.0 / 4.9 / 12.5 % deep and its
+    # head node 4.0 / 6.5 / 12.8 % at 5 m cells (commit 77ad401). With the mean depth of its
+    # half segment (kernels.node_face_depth) they are within 0.04 % at 5 and 2.5 m cells;
+    # 0.5 % is the uniform-flow test's tolerance.
+    # At 2.5 m cells and finer the head node reads deeper again (+3 % at 2 %, 2.5 m cells):
+    # the water of the inflow arrives at rest, and at a dead end a stream fed from rest is
+    # deeper than its normal depth (its momentum is built over the first metres), which
+    # cells shorter than that begin to resolve; docs/floodnet.md.
+    from floodnet.geometry import normal_depth
+    from mines import sections
+    q = 0.5
+    yn = normal_depth(sections.RECTANGLE, 3.6, 3.0, 0.0, 0.03, slope, q)
+    for dx in (5.0, 2.5):
+        m = straight(length=120.0, slope=slope, width=3.6, height=3.0, n=0.03, inflow=q, outlet=True, pieces=2)
+        fm = FloodModel(m, Scenario(duration=600.0, report_interval=600.0), Settings(dx=dx))
+        fm.advance_to(600.0)
+        net = fm.net
+        depth = fm.node_depth()
+        ids = [n.id for n in m.nodes]
+        assert depth[ids.index("J1")] == pytest.approx(yn, rel=0.005), (dx, depth[ids.index("J1")], yn)
+        if dx == 5.0:
+            assert depth[ids.index("A")] == pytest.approx(yn, rel=0.005), (depth[ids.index("A")], yn)
+        for rd in range(2):
+            c0, n = int(net.r_cell0[rd]), int(net.r_ncell[rd])
+            seg = 60.0 * math.hypot(1.0, slope) / (n + 1)
+            y = fm.V[c0:c0 + n] / (seg * 3.6)
+            # past the head's first 10 m (above); the last 15 m of the second roadway are drawn
+            # down to the free outfall on a mild slope
+            keep = slice(int(10.0 / seg), n) if rd == 0 else slice(0, n - int(15.0 / seg))
+            assert np.allclose(y[keep], yn, rtol=0.005), (dx, rd, y / yn - 1.0)
+
+
 def test_the_backwater_reference_is_critical_at_the_brink_and_normal_far_upstream():
     # floodnet.geometry.backwater_depth, the steady 1D reference of benchmarks/hybrid_study.py:
     # 1 m3/s in a 3.6 m rectangle, n = 0.03. At the brink the critical depth (q^2 = g y^3 per

@@ -58,18 +58,23 @@ def converged():
 
 @pytest.mark.parametrize("dx", [2.0, 5.0, 12.0])
 def test_a_stream_past_a_junction_on_a_slope_reads_its_depth_at_every_cell_size(converged, dx):
-    # measured: 0.1348 / 0.1335 / 0.1275 m against 0.1350 m at 0.5 m cells (the node's level
-    # over its floor: 0.121 / 0.094 / 0.046 m); 8 %: the cells' own mean depth at 12 m lies
-    # 6 % from the converged one
+    # measured: the normal depth, 0.1239 m, at 0.5, 2, 5 and 12 m cells (the node's level over
+    # its floor: 0.121 / 0.094 / 0.046 m at 2 / 5 / 12 m). Before a node's faces took the mean
+    # depth of its half segments (kernels.node_face_depth) the stream stood 9 % deep past the
+    # node even at 0.5 m cells (0.1350 m; 0.1348 / 0.1335 / 0.1275 m at 2 / 5 / 12 m): the
+    # face leaving the node had the area of the level over its invert, too much for the
+    # stream, and slowed it. 1 %: rounding of the steady state, with room
     d = steady_node_depth(sloping_roadway(True), "M", dx)
-    assert d == pytest.approx(converged["M"], rel=0.08), (dx, d, converged["M"])
+    assert d == pytest.approx(converged["M"], rel=0.01), (dx, d, converged["M"])
 
 
 @pytest.mark.parametrize("dx", [2.0, 5.0, 12.0])
 def test_the_dead_end_an_inrush_runs_down_from_reads_the_streams_depth(converged, dx):
-    # measured: 0.1399 / 0.1335 / 0.1310 m against 0.1429 m at 0.5 m cells (the level over the
-    # floor: 0.130 / 0.094 / 0.028 m); 10 %: the depth read is the first cell's mean, half a
-    # cell down a stream that falls from 0.143 m at the face to 0.133 m within its first 1.5 m
+    # measured: 0.1313 / 0.1239 / 0.1239 m against 0.1353 m at 0.5 m cells (the level over the
+    # floor: 0.130 / 0.094 / 0.028 m; before kernels.node_face_depth 0.1399 / 0.1335 /
+    # 0.1310 against 0.1429 m); 10 %: the water arrives at rest, and a stream fed from rest at
+    # a dead end is deeper there than its normal depth (0.124 m) over its first metres, which
+    # fine cells resolve and the depth read, the first cell's mean, averages over coarse ones
     d = steady_node_depth(sloping_roadway(False), "A", dx)
     assert d == pytest.approx(converged["A"], rel=0.10), (dx, d, converged["A"])
 

@@ -373,13 +373,12 @@ def test_dip_pool_rises_and_spills_alike(dip):
 def test_dip_slope_top_and_outfall_depths_lie_between_their_physical_bounds(dip):
     # IN: water leaves down a 2 % slope, supercritical: the depth there lies between normal and
     # critical depth; the two models may sit anywhere in that band (plus 1 cm of rounding).
-    # floodnet reads the stream's depth at IN in the first cell below it; a 25 m cell falls
-    # 0.5 m, three times the stream's depth, so its water lies as a wedge in its low end and
-    # its mean depth reads the stream up to 15 % thin (0.129 m against yn = 0.148 m with this
-    # fixture's 5 s reports, 0.138 m with 300 s ones: the wedge's mean depth depends on the
-    # step; 0.171 m at 12.5 m and at 6.25 m cells, inside the band). Before friction was
-    # linearised about the speed reached (kernels._momentum_coefficients) the accelerating
-    # stream was held back: 0.137 / 0.178 m
+    # floodnet reads the stream's depth at IN in the first cell below it: 0.153 m at 25 m
+    # cells, 0.148 / 0.150 m at 12.5 / 6.25 m (yn = 0.148 m). Before a node's faces took the
+    # mean depth of its half segments (kernels.node_face_depth) IN's face had the area of
+    # the level over its invert, 0.25 m below IN on a 25 m segment, and 0.129 / 0.167 /
+    # 0.171 m; before friction was linearised about the speed reached
+    # (kernels._momentum_coefficients) 0.137 / 0.178 m
     yn, yc = normal_depth(RECT, N, 0.02, dip.q), critical_depth(RECT, dip.q)
     d_fn = dip.fn_level("IN")[-1] - 0.0
     d_sw = dip.sw_level("IN")[-1] - 0.0
@@ -399,8 +398,18 @@ def test_dip_final_volumes_agree_to_swmm_error_and_convention(dip):
     v_sw = dip.sw.volumes_m3["Final Stored Volume"]
     assert abs(dip.fm.mass_balance_error()) < 1e-6 * dip.fm.inflow_volume
     assert v_fn > 1000.0, "the dip must be full and spilling for this to mean anything"
+    # floodnet's own error at 25 m cells: its final storage converges from below as the
+    # cells are refined (1187.4 / 1199.4 / 1205.7 m3 at 25 / 12.5 / 6.25 m; the pool at the
+    # model's level, -0.69 m, plus the stream above it on the 2 % slope hold 1206 m3).
+    # Before a node's faces took the mean depth of its half segments (kernels.node_face_depth)
+    # the 25 m cells held 1181.2 m3, SWMM's 1164 m3 lying 17 m3 below, within its error and
+    # convention alone; now 23 m3 below, of which floodnet's coarse cells are 18 m3.
     # 1 m3: the report's volume rounding
-    assert abs(v_fn - v_sw) <= dip.swmm_error_volume + excess + 1.0, (v_fn, v_sw)
+    fine = FloodModel(dip_mine(1.0), Scenario(duration=1800.0, report_interval=1800.0), Settings(dx=DX / 4))
+    fine.advance_to(1800.0)
+    coarse_error = abs(fine.storage_volume() - v_fn)
+    assert coarse_error < 0.02 * v_fn, (v_fn, fine.storage_volume())
+    assert abs(v_fn - v_sw) <= dip.swmm_error_volume + excess + coarse_error + 1.0, (v_fn, v_sw, coarse_error)
 
 
 # ====================================================================== (b) the T junction
