@@ -186,16 +186,29 @@ def run_hybrid(mine, node, points, duration, dx_sph, interval, mode="online", ca
     t = 0.0
     sph_reads = 0
     while t < duration - 1e-9:
-        t = min(t + max(SAMPLE_S, interval), duration)
+        t0, t = t, min(t + max(SAMPLE_S, interval), duration)
         h.advance_to(t)
-        if end is not None and end.sampled:
+        rates = [by_road[r].last_rate for r, _ in points]
+        # rows every SAMPLE_S, as full-3D's: an arrival read once per coupling interval
+        # came up to an interval late (the heading's 3.6 s front read as 4.0 s)
+        n_sub = max(int(round((t - t0) / SAMPLE_S)), 1)
+        samples = end.take() if end is not None else []
+        if samples:
             # the patch ran this interval: the stub's end is the patch's water
-            depth_at = end.take()[0::2]
             sph_reads += 1
+            ts = np.array([r[0] for r in samples])
+            vals = np.array([r[1] for r in samples])
+            last = vals[0]
+            for b in range(n_sub):
+                tb = t0 + (b + 1) * (t - t0) / n_sub
+                sel = (ts > tb - (t - t0) / n_sub + 1e-9) & (ts <= tb + 1e-9)
+                last = vals[sel].mean(axis=0) if sel.any() else last
+                ser.add(tb, list(last), rates)
         else:
             depth = h.net.node_depth()
             depth_at = [float(depth[by_road[r].net_index]) for r, _ in points]
-        ser.add(t, depth_at, [by_road[r].last_rate for r, _ in points])
+            for b in range(n_sub):
+                ser.add(t0 + (b + 1) * (t - t0) / n_sub, depth_at, rates)
     wall = time.perf_counter() - w0
     bal = h.balance()
     extra = {}
@@ -207,6 +220,28 @@ def run_hybrid(mine, node, points, duration, dx_sph, interval, mode="online", ca
     return {**ser.metrics(duration), **extra, "wall_s": wall, "sph_wall_s": p.wall_s, "sph_steps": p.steps,
             "particles": p.peak_particles, "balance_rel": abs(bal["imbalance_m3"]) / max(bal["inflow_m3"], 1e-300),
             "interface_mismatch_m3": max(abs(i["mismatch_m3"]) for i in bal["interfaces"])}
+
+
+class StubEndSamples:
+    """Observer: each probe's depth (m) every ``detail.PROBE_SAMPLE_S`` s, kept with its time
+    until ``take`` (the study bins them into its SAMPLE_S rows)."""
+
+    def __init__(self, probes):
+        from coupling import detail
+        self.probes = probes
+        self.interval = detail.PROBE_SAMPLE_S
+        self.rows = []
+
+    def __call__(self, sim):
+        from sph.particles import FLUID
+        pa = sim.particles
+        fl = pa.kind == FLUID
+        pos, vel, vol = pa.pos[fl], pa.vel[fl], (pa.m / pa.rho)[fl]
+        self.rows.append((sim.t, [p.measure(pos, vel, vol)[0] for p in self.probes]))
+
+    def take(self):
+        rows, self.rows = self.rows, []
+        return rows
 
 
 def stub_end_probes(p, roads, thickness):
@@ -224,7 +259,7 @@ def stub_end_probes(p, roads, thickness):
         st, sh = lay.piece.stubs[k], lay.shapes[k]
         sections.append(detail.ProbeSection(r, sh, lay.back[k] + st.length * math.hypot(1.0, st.slope)
                                             - 0.5 * thickness, st.width, thickness))
-    return detail.ProbeMeans(sections)
+    return StubEndSamples(sections)
 
 
 # ---------------------------------------------------------------------- full 3D
@@ -338,6 +373,10 @@ def main():
                     help="with --refine: run the online hybrid at that spacing too (its patch's SPH), kept as "
                          "'refined hybrid, dx DX' and compared with the refined full-3D (a refined full-3D "
                          "already in --out is kept, not run again)")
+    ap.add_argument("--net-dx", type=float, default=5.0,
+                    help="with --refine-hybrid: the network's cell length (m) of that hybrid; other than 5 m, the "
+                         "network alone is run at it too, and both are kept as '..., network dx NET_DX' (the "
+                         "network's front smear upstream of the patch sets when water reaches it)")
     args = ap.parse_args()
     if args.refine:
         out = json.loads(Path(args.out).read_text())
@@ -347,14 +386,19 @@ def main():
             runs = []
             if not (args.refine_hybrid and f"refined full-3D, dx {args.refine:g}" in out["scenes"][name]):
                 runs.append(("full-3D", lambda: run_full3d(mine, node, points, args.duration, args.refine)))
+            tag = "" if args.net_dx == 5.0 else f", network dx {args.net_dx:g}"
             if args.refine_hybrid:
                 runs.append(("hybrid", lambda: run_hybrid(mine, node, points, args.duration, args.refine,
-                                                          args.interval)))
+                                                          args.interval, net_dx=args.net_dx)))
+                if tag:
+                    run_network(mine, node, points, 5.0, args.net_dx)      # compile
+                    out["scenes"][name][f"network dx {args.net_dx:g}"] = run_network(mine, node, points,
+                                                                                    args.duration, args.net_dx)
             for what, run in runs:
                 r = run()
                 r.update(load=load_average(), machine=machine_facts(),
                          date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
-                out["scenes"][name][f"refined {what}, dx {args.refine:g}"] = r
+                out["scenes"][name][f"refined {what}, dx {args.refine:g}" + (tag if what == "hybrid" else "")] = r
                 print(f"{name}: {what} at dx {args.refine:g}:", r, flush=True)
                 _save(out, args.out)
         report(out, Path(args.out).with_suffix(".png"))
@@ -493,7 +537,10 @@ def report(out, png):
             print(f"\n{name}, against {key} (wall {ref['wall_s']:.0f} s, {ref['particles']} particles; "
                   f"depth {fmt(ref['depth_m'], '.3f')} m, arrival {fmt(ref['arrival_s'], '.1f')} s):")
             same = key.replace("refined full-3D", "refined hybrid")
-            for model in ("network dx 5", "hybrid", "closure", "full-3D") + ((same,) if same in res else ()):
+            finer = [k for k in res if k.startswith("network dx ") and not k.endswith("matched")
+                     and k not in ("network dx 20", "network dx 5")]
+            for model in ("network dx 5", "hybrid", "closure", "full-3D", *finer,
+                          *[k for k in res if k.startswith(same)]):
                 r = res[model]
                 ed = float(np.nanmax(np.abs(np.array(r["depth_m"]) - ref["depth_m"]) / np.array(ref["depth_m"])))
                 ea = float(np.nanmax(np.abs(np.array(r["arrival_s"]) - ref["arrival_s"]) / np.array(ref["arrival_s"])))
@@ -559,7 +606,10 @@ def plot(out, png):
     from matplotlib.lines import Line2D
     models = ["network dx 20", "network dx 5", "hybrid", "closure", "closure, cached", "network dx 20, n matched",
               "network dx 5, n matched", "hybrid, n matched", "closure, n matched"]
-    colours = {m: plt.get_cmap("tab10")(k) for k, m in enumerate(models)}
+    # a network run at a finer spacing (--net-dx) is plotted too
+    models += sorted({m for res in out["scenes"].values() for m in res
+                      if m.startswith("network dx ") and m not in models})
+    colours = {m: plt.get_cmap("tab10" if len(models) <= 10 else "tab20")(k) for k, m in enumerate(models)}
     scene_marks = dict(zip(out["scenes"], "os^DvP"))
     fig, axes = plt.subplots(1, 2, figsize=(11, 5.2))
     for name, res in out["scenes"].items():

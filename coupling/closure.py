@@ -331,7 +331,13 @@ class Surrogate:
         e0 = self.table.entries[0]
         t_max = 3.0 * e0.stored_m3 / e0.q_in if e0.q_in > 0 else 0.0
         t_res = min(keep / self.q_smooth, t_max) if self.q_smooth > 0 else t_max
-        release = self.stored_m3 * min(dt / t_res, 1.0) if t_res > 0 else self.stored_m3
+        # implicit in the storage (the release is the storage left after the step over the
+        # residence time), so that at the measured state the junction holds V between steps.
+        # Released from the storage before the step, it held V less a step's inflow there:
+        # a patch that became a table (holding V) then let that step's inflow go on top of
+        # its inflow over its residence time (the hybrid study's tee: 0.5 m^3 at 1 m^3/s,
+        # its outflow 4.7 % over its inflow 4 s after the switch, 1.7 % over 10-20 s after)
+        release = self.stored_m3 * dt / (t_res + dt) if t_res > 0 else self.stored_m3
         release = max(release, 0.0)
         names = list(shares)
         out = {r: shares[r] * release for r in names}

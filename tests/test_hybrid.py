@@ -218,12 +218,13 @@ def test_a_surrogate_holds_its_measured_storage_and_splits_by_the_measured_share
     t = JunctionTable()
     t.add(entry(1.0, {"A": 0.6, "B": 0.4}, 10.0))
     # at the measured state (10 m^3 held at 1 m^3/s: 10 s residence) 1 m^3 in over 1 s
-    # sends 1 m^3 out, split 0.6 / 0.4, and leaves the storage where it was
-    sg = Surrogate(t, stored_m3=9.0, q_smooth=1.0)
+    # sends 1 m^3 out, split 0.6 / 0.4, and leaves the storage at the measured 10 m^3
+    sg = Surrogate(t, stored_m3=10.0, q_smooth=1.0)
     out = sg.step(1.0, 1.0)
     assert out["A"] == pytest.approx(0.6, rel=1e-12) and out["B"] == pytest.approx(0.4, rel=1e-12)
+    assert sg.stored_m3 == pytest.approx(10.0, rel=1e-12)
     # what went in is what came out or is held, exactly
-    assert 9.0 + 1.0 == sg.stored_m3 + out["A"] + out["B"]
+    assert 10.0 + 1.0 == sg.stored_m3 + out["A"] + out["B"]
     # a front: little has arrived (q_smooth small), so it is held for longer than 10 s
     front = Surrogate(t, stored_m3=0.0, q_smooth=0.0)
     out = front.step(0.2, 1.0)
@@ -239,11 +240,11 @@ def test_a_backed_up_outflow_closes_and_the_open_ones_take_its_share():
     assert op == pytest.approx({"A": 1.0, "B": 0.0, "C": 0.5, "D": 1.0}, abs=1e-9)
     t = JunctionTable()
     t.add(entry(1.0, {"A": 0.5, "B": 0.3, "C": 0.2}, 10.0))
-    sg = Surrogate(t, stored_m3=9.0, q_smooth=1.0)
+    sg = Surrogate(t, stored_m3=10.0, q_smooth=1.0)
     out = sg.step(1.0, 1.0, openings=op)
     # B takes nothing; A and C share its 0.3 in proportion 0.5 : 0.1
     assert out["B"] == 0.0 and out["A"] == pytest.approx(5 / 6, rel=1e-12)
-    assert 9.0 + 1.0 == pytest.approx(sg.stored_m3 + sum(out.values()), abs=1e-15)
+    assert 10.0 + 1.0 == pytest.approx(sg.stored_m3 + sum(out.values()), abs=1e-15)
     # every roadway closed: the junction holds everything
     shut = Surrogate(t, stored_m3=9.0, q_smooth=1.0)
     assert sum(shut.step(1.0, 1.0, openings={"A": 0.0, "B": 0.0, "C": 0.0}).values()) == 0.0
@@ -433,6 +434,70 @@ def test_a_patch_that_becomes_a_table_takes_the_inflow_that_reached_it_not_whole
     (itf,) = p.interfaces
     assert abs(itf.mismatch_m3) <= 1e-12 * h.inflow_volume
     assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
+
+
+def tee() -> Mine:
+    """An inrush heading runs 20 m into a T; one branch goes straight on 20 m, the other
+    leaves 20 m at 90 degrees, both falling 0.5 % to free outlets (benchmarks/hybrid_study.py)."""
+    m = Mine(name="tee")
+    m.nodes = [Node("IN", 0, 0, 0.0), Node("T", 20, 0, -0.1),
+               Node("EAST", 40, 0, -0.2, "outlet", outlet="free"),
+               Node("NORTH", 20, 20, -0.2, "outlet", outlet="free")]
+    m.roadways = [Roadway("STEM", "IN", "T", RECT, manning_n=0.03),
+                  Roadway("E", "T", "EAST", RECT, manning_n=0.03),
+                  Roadway("N", "T", "NORTH", RECT, manning_n=0.03)]
+    m.inrushes = [Inrush("IN", Hydrograph("constant", rate=1.0))]
+    return m
+
+
+def test_a_junction_patch_fed_by_the_network_becomes_a_table_that_passes_on_what_reaches_it():
+    # A patch at a junction takes its water from the network's interface node at the end of
+    # the roadway that feeds it. Its quasi-steady windows count what the network delivered
+    # there; the network's own storage says the same independently: what entered the
+    # network (the inrush at IN) less what the roadway from IN to the interface node gained.
+    # Once the patch is a table, it releases what reaches it: the water the patch kept at
+    # the interface node (backwater, 1.5 emitter layers) stays there, neither drained into
+    # the table at once nor held for good (a first version kept the last interval's
+    # delivery as well, 0.5-0.9 m^3 held for good on the study's fork).
+    from coupling.hybrid import HybridModel
+    h = HybridModel(tee(), Scenario(duration=80.0, report_interval=10.0), Settings(dx=5.0), ["T"], dx=DX)
+    p = h.patches[0]
+    inflow = next(i for i in p.interfaces if i.role == "inflow")
+    net = h.net
+    cut = h.cut_mine
+    k_stem = next(k for k, r in enumerate(cut.roadways) if "IN" in (r.from_node, r.to_node))
+    c0, nc = int(net.net.r_cell0[k_stem]), int(net.net.r_ncell[k_stem])
+    i_in = cut.node_index()["IN"]
+    t, rows = 0.0, []
+    while p.switched_at is None and t < 80.0 - 1e-9:
+        t += 0.5
+        h.advance_to(t)
+        # the inrush's volume (1 m^3/s from t = 0) and the water upstream of the interface node
+        rows.append((t, 1.0 * t, float(net.V[i_in] + net.V[c0:c0 + nc].sum())))
+    assert p.switched_at is not None and p.phase == "table", "the tee must become a table within 80 s"
+    (e,) = p.measurements
+    # the last window, [switch - 5 s, switch]: the network's account of what it delivered
+    rows = np.array(rows)
+    a, b = np.searchsorted(rows[:, 0], [p.switched_at - 5.0, p.switched_at])
+    delivered = (rows[b, 1] - rows[a, 1]) - (rows[b, 2] - rows[a, 2])
+    # rounding of sums over ten 0.5 s intervals; what the emitter injected differs from it
+    # by up to a layer of particles (0.375 m^3 in 5 s: 7.5 %)
+    assert e.q_in == pytest.approx(delivered / 5.0, rel=1e-9), (e.q_in, delivered / 5.0)
+    # as a table for 20 s more: over the last 10 s it passes on what reaches it. Measured:
+    # 0.5 % over (the rest of a layer of particles the emitter had not taken, 0.28 m^3, taken
+    # by the table at once); 1.7 % over while the table released from its storage before the
+    # step, which at the measured state holds a step's inflow less than the patch did, so
+    # that step's inflow went on top (closure.Surrogate)
+    t_switch = p.switched_at
+    for tt in np.arange(t_switch + 0.5, t_switch + 20.0 + 1e-9, 0.5):
+        h.advance_to(float(tt))
+    late = lambda i: math.fsum(r * 0.5 for tr, r in i.series if tr > t_switch + 10.0 + 1e-9)
+    out = math.fsum(late(i) for i in p.interfaces if i.role == "outflow")
+    came = -late(inflow)           # the table draws on the interface node (a negative rate into it)
+    assert out == pytest.approx(came, rel=0.01), (out, came)
+    assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
+    for i in p.interfaces:
+        assert abs(i.mismatch_m3) <= 1e-12 * h.inflow_volume
 
 
 # ---------------------------------------------------------------------- cutting a roadway
