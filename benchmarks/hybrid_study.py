@@ -37,6 +37,8 @@ it says how far each one, full-3D included, is from what the roughness implies.
     python benchmarks/hybrid_study.py [--dx 0.25] [--duration 50] [--scenes tee fork inrush]
         [--only-hybrid]     (rerun the online hybrid rows only, the rest kept from --out)
         [--refine DX]       (only full-3D again at a finer DX, a refined reference kept in --out)
+        [--refine DX --refine-hybrid [--net-dx M]]   (and the hybrid with its patch at DX)
+        [--same-slab --duration 30]   (only full-3D read where the hybrid reads: arrivals)
 
 prints a table and writes docs/hybrid_study.json and docs/hybrid_study.png.
 """
@@ -282,7 +284,9 @@ def full3d_layout(mine, node, dx_sph):
     return pc, lay, scheme
 
 
-def run_full3d(mine, node, points, duration, dx_sph):
+def run_full3d(mine, node, points, duration, dx_sph, probe_back_m=0.0):
+    """Full-3D SPH over the scene, read at each stub end's slab; ``probe_back_m`` moves
+    the slabs that far back towards the node (half a slab: the hybrid's slab)."""
     from coupling import detail
     pc, lay, scheme = full3d_layout(mine, node, dx_sph)
     sim = detail.build_simulation(lay, scheme)
@@ -291,8 +295,8 @@ def run_full3d(mine, node, points, duration, dx_sph):
     for r, s_plan in points:
         k = k_of[r]
         st, sh = pc.stubs[k], lay.shapes[k]
-        sections.append(detail.ProbeSection(r, sh, lay.back[k] + s_plan * math.hypot(1.0, st.slope), st.width,
-                                            scheme.rc_over_dx * dx_sph))
+        sections.append(detail.ProbeSection(r, sh, lay.back[k] + s_plan * math.hypot(1.0, st.slope) - probe_back_m,
+                                            st.width, scheme.rc_over_dx * dx_sph))
     means = detail.ProbeMeans(sections)
     ser = Series([q[0] for q in points])
     w0 = time.perf_counter()
@@ -377,7 +381,28 @@ def main():
                     help="with --refine-hybrid: the network's cell length (m) of that hybrid; other than 5 m, the "
                          "network alone is run at it too, and both are kept as '..., network dx NET_DX' (the "
                          "network's front smear upstream of the patch sets when water reaches it)")
+    ap.add_argument("--same-slab", action="store_true",
+                    help="only run full-3D for --duration with its slabs half a slab back, where the hybrid reads "
+                         "(kept as \"full-3D, hybrid's slab\"): arrivals compared at one place")
     args = ap.parse_args()
+    if args.net_dx != 5.0 and not (args.refine and args.refine_hybrid):
+        ap.error("--net-dx is the network's cell length of --refine ... --refine-hybrid; give both")
+    if args.same_slab:
+        from sph import schemes
+        out = json.loads(Path(args.out).read_text())
+        back = 0.5 * schemes.get("stable").rc_over_dx * args.dx
+        for name in args.scenes:
+            mine, node = scene(name)
+            points, _ = probe_points(mine, node)
+            r = run_full3d(mine, node, points, args.duration, args.dx, probe_back_m=back)
+            r.update(duration_s=args.duration, probe_back_m=back, date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+            res = out["scenes"][name]
+            res["full-3D, hybrid's slab"] = r
+            print(f"{name}: arrival at the stub end's slab, full-3D {res['full-3D']['arrival_s']} s; "
+                  f"half a slab back ({back:.3f} m), full-3D {r['arrival_s']} s, hybrid {res['hybrid']['arrival_s']} s",
+                  flush=True)
+            _save(out, args.out)
+        return
     if args.refine:
         out = json.loads(Path(args.out).read_text())
         for name in args.scenes:
