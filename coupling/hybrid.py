@@ -86,6 +86,11 @@ class Interface:
     sph_m3: float = 0.0          # crossed into the network, as the patch counts it (m^3 at rho0)
     net_m3: float = 0.0          # crossed into the network, as the network counts it
     last_rate: float = 0.0       # m^3/s into the network over the last interval
+    #: m/s along the roadway, leaving the patch: the mean speed of the water that crossed
+    #: the outlet over the last interval (its momentum over its mass), handed to the network
+    #: with that water; None where none crossed (and at the inflow stub)
+    last_speed: float | None = None
+    momentum_kgms: float = 0.0   # momentum along the roadway that crossed into the network (kg m/s)
     series: list = field(default_factory=list)   # (t, rate m^3/s into the network)
 
     @property
@@ -409,8 +414,12 @@ class HybridModel:
                 resume.append(p)
                 # what crossed before it failed still reaches the network, over this interval
                 rates.update(pf.rates)
+        # the water an SPH patch's outlet passes on enters the roadway with the momentum it
+        # crossed with; a junction table's water (and a failed patch's last) with none
+        speeds = {i.net_node: i.last_speed for p in self.patches if p.online and p.mode == "online"
+                  for i in p.interfaces}
         for nid, q in rates.items():
-            net.set_inflow_rate(nid, q)
+            net.set_inflow_rate(nid, q, speeds.get(nid))
         try:
             net.advance_to(t1)
         except SolverError:
@@ -472,6 +481,7 @@ class HybridModel:
         outlets = [a for a in p.layout.absorbers if hasattr(a, "set_downstream")]
         backs = [a for a in p.layout.absorbers if not hasattr(a, "set_downstream")]
         m_out0 = [a.mass_total for a in outlets]
+        p_out0 = [a.momentum_total @ a.n for a in outlets]
         m_back0 = sum(a.mass_total for a in backs)
         w0 = _time.perf_counter()
         steps0 = sim.steps
@@ -509,8 +519,11 @@ class HybridModel:
             a = by_name[i.roadway]
             k = outlets.index(a)
             crossed = (a.mass_total - m_out0[k]) / RHO0
+            momentum = a.momentum_total @ a.n - p_out0[k]
             i.sph_m3 += crossed
+            i.momentum_kgms += momentum
             i.last_rate = crossed / dt
+            i.last_speed = max(momentum, 0.0) / (crossed * RHO0) if crossed > 0.0 else None
             i.series.append((t1, i.last_rate))
             rates[i.net_node] = i.last_rate
         if failure is not None:

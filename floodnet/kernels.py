@@ -495,7 +495,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
     is_unknown = topo[7]
     n_nodes = topo[8]
     vfull = net[6]
-    (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src) = st
+    (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src, node_uin) = st
     (E, Xr, Xa, Xb, cp, dinv, ndiag, nrhs, w_ab, w_ba, cz, cpv, cq, cr) = wk[0]
     (b, Dg, Fres, delta, etak, V2k, P2k, outv, r_list_buf, n_list_buf, in_list) = wk[1]
     ymean = wk[2]
@@ -626,7 +626,8 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
                 if mode[f] == 0:
                     cf[f] = 0.0
             elif mode[f] == 1:
-                _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, cf, df, advect)
+                _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, cf, df, advect,
+                                       node_uin)
 
     # --- sources: inrush volumes over [t, t + dt], pumps
     # (only source nodes ever hold a source: the passes over every node that dry parts of
@@ -730,7 +731,7 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             for f in range(f0, f0 + r_ncell[rd] + 1):
                 if mode[f] == 1:
                     _momentum_coefficients(f, rd, f0, r_ncell[rd], dt, net, Q, uf, Af, sgnf, eta, ymean, cf, df,
-                                           advect)
+                                           advect, node_uin)
 
     # --- positivity: explicit outflows from a volume cannot exceed what it holds
     _zero_active(outv, r_list, r_cell0, r_ncell, r_from, r_to)
@@ -1031,7 +1032,7 @@ def _nested_newton(net, topo, st, wk, r_list, nlist, tol, stats, warm, src_nodes
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
     (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
     is_unknown = topo[7]
-    (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src) = st
+    (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src, node_uin) = st
     (E, Xr, Xa, Xb, cp, dinv, ndiag, nrhs, w_ab, w_ba, cz, cpv, cq, cr) = wk[0]
     (b, Dg, Fres, delta, etak, V2k, P2k, outv, r_list_buf, n_list_buf, in_list) = wk[1]
     nrl = len(r_list)
@@ -1278,7 +1279,7 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
     vkind = net[0][0]
     node_z = net[5]
     (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
-    (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src) = st
+    (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src, node_uin) = st
     (d_old, haz_old, arrival, impassable, maxdepth, filled, maxq, vfull, t_depth, t_dv, dv_old) = hz
     arr_d = thr[0]
     imp_d = thr[1]
@@ -1361,7 +1362,17 @@ def _manning_speed(n, R, slope):
 
 
 @jit
-def _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, cf, df, advect):
+def arriving_speed(handed_m_s, own_m_s):
+    """Speed (m/s, leaving a node into a roadway) of the water a roadway's end face takes
+    in: what a coupled patch handed over with its water at that node, else the face's
+    own (a node's pool carries no momentum of its own in the network)."""
+    if math.isnan(handed_m_s):
+        return own_m_s
+    return handed_m_s
+
+
+@jit
+def _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, cf, df, advect, node_uin):
     """c_f and d_f of a normal face: Q^{n+1} = c_f - d_f (eta_R - eta_L)^{n+1}."""
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
     j = f - f0
@@ -1373,13 +1384,19 @@ def _momentum_coefficients(f, rd, f0, n, dt, net, Q, uf, Af, sgnf, eta, ymean, c
         # (expansions, bores, a front fed from behind) momentum is conserved and the
         # velocity is carried at the speed of the water arriving; where it accelerates
         # (contractions) the velocity form u du/dx conserves the energy head.
-        uup = (uf[f - 1] if j > 0 else u) if u > 0.0 else (uf[f + 1] if j < n else u)
+        # the speed of the water arriving: the upstream face's, or at a roadway's end the
+        # speed a coupled patch handed over with its water there (node_uin, m/s leaving
+        # the node; NaN where none was: the node's pool then passes the face's own speed on)
+        if u > 0.0:
+            uup = uf[f - 1] if j > 0 else arriving_speed(node_uin[fL[f]], u)
+        else:
+            uup = uf[f + 1] if j < n else -arriving_speed(node_uin[fR[f]], -u)
         q = Q[f]
         if abs(uup) > abs(u):
             qbl = 0.5 * (Q[f - 1] + q) if j > 0 else q
             qbr = 0.5 * (q + Q[f + 1]) if j < n else q
-            usl = (uf[f - 1] if qbl > 0.0 else u) if j > 0 else u
-            usr = (u if qbr > 0.0 else uf[f + 1]) if j < n else u
+            usl = (uf[f - 1] if qbl > 0.0 else u) if j > 0 else (uup if u > 0.0 else u)
+            usr = (u if qbr > 0.0 else uf[f + 1]) if j < n else (uup if u < 0.0 else u)
             adv = ((qbr * usr - qbl * usl) - u * (qbr - qbl)) / (A * fdx[f])
         else:
             adv = abs(u) * (u - uup) / fdx[f]

@@ -153,6 +153,8 @@ class FloodModel:
         self._df = np.zeros(nf)
         self._r_active = np.zeros(nr, dtype=np.bool_)
         self._node_src = np.zeros(nn)
+        # m/s: the speed with which an exchange inflow enters its node's roadway (NaN: none)
+        self._node_uin = np.full(nn, np.nan)
         z = lambda n: np.zeros(n)
         self._wk0 = (z(nf), z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), z(nv), z(nr), z(nr), z(nv), z(nv), z(nv),
                      z(nv))
@@ -405,14 +407,34 @@ class FloodModel:
         on_depth[k] = math.inf   # kernels.step starts a pump only at its on-depth
         flow[k] = 0.0
 
-    def set_inflow_rate(self, node_id: str, rate_m3s: float):
+    def set_inflow_rate(self, node_id: str, rate_m3s: float, speed_m_s: float | None = None):
         """From now on, ``rate_m3s`` (m^3/s) flows in at exchange node ``node_id``; a negative
         rate takes water out (a patch's emitter drawing on the network): the caller keeps
-        it within what the node holds, since positivity clips the rest (``clipped_volume``)."""
+        it within what the node holds, since positivity clips the rest (``clipped_volume``).
+
+        ``speed_m_s``: the speed (m/s, >= 0) with which that water enters the roadway that
+        leaves the node (a patch's outlet hands over the momentum that crossed it with its
+        mass); the node's end face then takes in that momentum, ``rate * speed``, instead
+        of passing its own speed on.  ``None`` (and any outflow) hands over none.  Only for
+        a node with one open roadway, where the direction of that speed is the roadway's."""
         if node_id not in self._exchange_k:
             raise MineError(f"node {node_id!r} is not an exchange node of this model")
         if not math.isfinite(rate_m3s):
             raise MineError(f"inflow at {node_id!r} must be a finite rate, got {rate_m3s!r}")
+        v = self._src[0][self._exchange_k[node_id]]
+        if speed_m_s is None or rate_m3s <= 0.0:
+            self._node_uin[v] = np.nan
+        else:
+            if not (math.isfinite(speed_m_s) and speed_m_s >= 0.0):
+                raise MineError(f"inflow speed at {node_id!r} must be a finite speed >= 0 m/s, got {speed_m_s!r}")
+            net = self.net
+            open_roads = [self.mine.roadways[r].id for r in range(net.n_roadways)
+                          if v in (net.r_from[r], net.r_to[r]) and not self.roadway_closed[r]]
+            if len(open_roads) != 1:
+                raise MineError(f"an inflow speed at {node_id!r} needs one open roadway there to enter, not "
+                                f"{len(open_roads)} ({', '.join(open_roads) or 'none'}): close the others "
+                                f"(close_roadways) or hand the water over without a speed")
+            self._node_uin[v] = speed_m_s
         self._src[2][self._exchange_k[node_id]] = rate_m3s
 
     def close_roadways(self, roadway_ids, closed: bool = True):
@@ -556,7 +578,7 @@ class FloodModel:
 
     def _state_tuple(self):
         return (self.V, self.eta, self.Q, self._Af, self._uf, self._mode, self._sgn, self._cf, self._df,
-                self._r_active, self._node_src)
+                self._r_active, self._node_src, self._node_uin)
 
     def describe_volume(self, v: int) -> str:
         net = self.net

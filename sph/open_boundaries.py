@@ -149,6 +149,7 @@ class Absorber:
         self._m = 0.0
         self._p = np.zeros(3)
         self.mass_total = 0.0
+        self.momentum_total = np.zeros(3)   # kg m/s that crossed since the start
 
     def apply(self, sim, dt) -> bool:
         st, be = sim.state, sim.backend
@@ -165,8 +166,10 @@ class Absorber:
         st, be = sim.state, sim.backend
         m = be.take(st.m, idx)
         self._m += float(m.sum())
-        self._p += (m[:, None] * be.take(st.vel, idx)).sum(axis=0)
+        p = (m[:, None] * be.take(st.vel, idx)).sum(axis=0)
+        self._p += p
         self.mass_total += float(m.sum())
+        self.momentum_total += p
         be.remove(st, idx)
 
     def _close_interval(self, sim):

@@ -123,6 +123,71 @@ def test_a_stream_down_a_slope_keeps_its_normal_depth_through_a_junction_and_at_
             assert np.allclose(y[keep], yn, rtol=0.005), (dx, rd, y / yn - 1.0)
 
 
+def _handed_over_stream(speed, dx, reversed_roadway):
+    """1 m3/s handed over at node A of a level 40 m, 3.6 m roadway (n = 0.005: the
+    momentum balance below neglects friction) held at 0.4 m by its outlet B, with
+    ``speed`` (m/s into the roadway; None: no momentum); steady after 300 s."""
+    m = Mine(name="handed_over_stream", source="handed_over_stream")
+    m.nodes = [Node("A", 0, 0, 0.0), Node("B", 40, 0, 0.0, "outlet", outlet="fixed", fixed_level=0.4)]
+    ends = ("B", "A") if reversed_roadway else ("A", "B")
+    m.roadways = [Roadway("R", *ends, CrossSection("rectangle", 3.6, 3.0), manning_n=0.005)]
+    fm = FloodModel(m, Scenario(duration=300.0, report_interval=300.0), Settings(dx=dx), exchange_nodes=["A"])
+    fm.set_inflow_rate("A", 1.0, speed)
+    fm.advance_to(300.0)
+    road, s = fm.cell_chainage()
+    s_from_a = 40.0 - s if reversed_roadway else s
+    y = (fm.eta - fm.net.vz0)[(road >= 0) & (np.abs(s_from_a - 10.0) < 0.5 * dx + 1e-9)][0]
+    return fm, float(fm.node_depth()[0]), float(y)
+
+
+@pytest.mark.parametrize("reversed_roadway", [False, True])
+def test_water_handed_over_with_its_speed_brings_its_momentum_into_the_roadway(reversed_roadway):
+    # A coupled patch hands the network its outlet's water with the speed it crossed at
+    # (FloodModel.set_inflow_rate(..., speed)). Steady, frictionless, over a level floor,
+    # momentum is conserved between the node (depth y_s, the water entering at u_in) and
+    # the stream 10 m on (depth y2, speed q / y2), q = Q / width:
+    #     y_s^2 / 2 + q u_in / g = y2^2 / 2 + q^2 / (g y2)
+    # so water handed over at the stream's own speed leaves the node at the stream's depth,
+    # and faster water stands shallower at the node (a drowned jet).
+    # Measured at 1 and 0.5 m cells, both roadway directions: at the stream's speed the node
+    # is within 0.2 % of the stream's depth; at 2 m/s it is 0.275 m against 0.294 m, 6.5 %
+    # shallow at every cell size (the network's pressure term takes the face's upwind depth
+    # where the exact force takes the mean of the two depths), so 10 %. Beyond about 2.5 m/s
+    # no node depth satisfies the network's balance and the jet runs free at the node (0.09 m
+    # at 3 m/s, where the balance above says 0.17 m): a patch's outlet water crosses at
+    # 0.5-1.5 times the network's speed there (docs/hybrid.md).
+    g = 9.81
+    q = 1.0 / 3.6
+    for dx in (1.0, 0.5):
+        fm, y_pool, y2_pool = _handed_over_stream(None, dx, reversed_roadway)
+        # without a speed the node's pool passes the face's own speed on: the stream's depth
+        assert y_pool == pytest.approx(y2_pool, rel=0.01), (dx, y_pool, y2_pool)
+        fm, y_s, y2 = _handed_over_stream(q / 0.4, dx, reversed_roadway)
+        assert y_s == pytest.approx(y2, rel=0.005), (dx, y_s, y2)
+        fm, y_s, y2 = _handed_over_stream(2.0, dx, reversed_roadway)
+        y_exact = math.sqrt(y2 ** 2 + 2.0 * q * q / (g * y2) - 2.0 * q * 2.0 / g)
+        assert y_s == pytest.approx(y_exact, rel=0.10), (dx, y_s, y_exact)
+        assert y_s < 0.8 * y2, (dx, y_s, y2)    # the momentum brought in is not lost: 27 % shallower exactly
+        # every cubic metre handed over is in the roadway or has left it, to rounding
+        assert abs(fm.mass_balance_error()) <= 1e-12 * fm.inflow_volume
+
+
+def test_a_handed_over_speed_must_be_a_finite_speed_of_water_entering_one_roadway():
+    m = straight(length=100.0, pieces=2)
+    fm = FloodModel(m, Scenario(duration=10), Settings(), exchange_nodes=["A", "J1"])
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(MineError, match="inflow speed at 'A'"):
+            fm.set_inflow_rate("A", 1.0, bad)
+    # a junction has two roadways to enter: the speed has no one direction there
+    with pytest.raises(MineError, match="needs one open roadway there to enter, not 2 .R1, R2."):
+        fm.set_inflow_rate("J1", 1.0, 1.0)
+    fm.close_roadways(["R1"])
+    fm.set_inflow_rate("J1", 1.0, 1.0)
+    # an outflow (or no speed) hands over no momentum
+    fm.set_inflow_rate("J1", -0.5, 1.0)
+    assert math.isnan(fm._node_uin[1])
+
+
 def test_the_backwater_reference_is_critical_at_the_brink_and_normal_far_upstream():
     # floodnet.geometry.backwater_depth, the steady 1D reference of benchmarks/hybrid_study.py:
     # 1 m3/s in a 3.6 m rectangle, n = 0.03. At the brink the critical depth (q^2 = g y^3 per

@@ -56,6 +56,21 @@ def test_each_crossing_is_counted_once_by_each_side_and_the_counts_agree(run10):
     assert abs(itf.mismatch_m3) <= 1e-12 * h.inflow_volume
 
 
+def test_the_outlets_water_reaches_the_network_with_the_momentum_it_crossed_with(run10):
+    h = run10
+    (itf,) = h.patches[0].interfaces
+    (outlet,) = [a for a in h.patches[0].layout.absorbers if a.name == itf.roadway]
+    # the momentum along the roadway that crossed the outlet, as the SPH counts it, is the
+    # interface's: the same particle sums (rounding only)
+    assert itf.momentum_kgms == pytest.approx(outlet.momentum_total @ outlet.n, rel=1e-12)
+    # the water leaves downstream, at a speed a stream 0.1-0.3 m deep in a 3.6 m heading
+    # carrying 1 m^3/s has (1-3 m/s; the network's free-outfall stream there runs ~1.5 m/s)
+    assert itf.last_speed is not None and 0.5 < itf.last_speed < 3.5, itf.last_speed
+    # and the network's interface node takes it in with that speed
+    v = h.net.mine.node_index()[itf.net_node]
+    assert h.net._node_uin[v] == itf.last_speed
+
+
 def test_hybrid_water_balance_closes_to_rounding(run10):
     h = run10
     # 10 m^3 came in through the patch's emitter (1 m^3/s for 10 s, exactly)
