@@ -10,10 +10,12 @@ Scenes (all start dry, a constant 1 m^3/s inrush):
              (patch at the inrush node) and runs to a free outlet.
 
 Models:
-  network  -- floodnet alone at its default dx (20 m) and at dx 5 m;
+  network  -- floodnet alone at dx 20 m (one cell per roadway), 5 m and 1.25 m;
   hybrid   -- an online SPH patch at the junction (at the inrush node for ``inrush``), the
-              network around it at dx 5 m (at the default 20 m a 20 m roadway is a single
-              face and its far end sets the water at the patch's outlet);
+              network around it at dx 1.25 m (HYBRID_NET_DX: when water reaches the patch is
+              the network's front arriving there, which 5 m cells bring 2 s early over the
+              scenes' 10-16 m of roadway upstream; at 20 m a roadway is a single face and its
+              far end sets the water at the patch's outlet);
   closure  -- the same patch run alone to quasi-steady, the node a junction table;
   full-3D  -- SPH over the whole scene: the same roadway pieces with every stub as long
               as its roadway, water entering through an emitter at the inrush end and
@@ -68,6 +70,11 @@ SAMPLE_S = 0.1         # s, probe sampling
 ARRIVAL_M = 0.05
 RECT = CrossSection("rectangle", 3.6, 3.0)
 N_ROCK = 0.030
+#: m, the network's cell length around the hybrid's patch: 5 m cells smear the network's
+#: front over the 10-16 m of roadway upstream of the patch and it reaches the patch 2.1-2.4 s
+#: early (arrivals 8.5-10.5 % early against the refined full-3D, 2.1-4.5 % at 1.25 m); the
+#: network costs under a second at either
+HYBRID_NET_DX = 1.25
 
 
 def scene(name: str) -> tuple[Mine, str]:
@@ -169,7 +176,7 @@ def run_network(mine, node, points, duration, dx):
 
 
 # ---------------------------------------------------------------------- hybrid
-def run_hybrid(mine, node, points, duration, dx_sph, interval, mode="online", cache=None, net_dx=5.0):
+def run_hybrid(mine, node, points, duration, dx_sph, interval, mode="online", cache=None, net_dx=HYBRID_NET_DX):
     """The hybrid on ``mine``; the patch's SPH walls keep the scene's roughness
     (``N_ROCK``, every scene's n) when ``mine`` carries the matched n, which is meant for
     the network alone."""
@@ -377,31 +384,37 @@ def main():
                     help="with --refine: run the online hybrid at that spacing too (its patch's SPH), kept as "
                          "'refined hybrid, dx DX' and compared with the refined full-3D (a refined full-3D "
                          "already in --out is kept, not run again)")
-    ap.add_argument("--net-dx", type=float, default=5.0,
-                    help="with --refine-hybrid: the network's cell length (m) of that hybrid; other than 5 m, the "
-                         "network alone is run at it too, and both are kept as '..., network dx NET_DX' (the "
+    ap.add_argument("--net-dx", type=float, default=HYBRID_NET_DX,
+                    help="with --refine-hybrid: the network's cell length (m) of that hybrid; other than the "
+                         f"study's {HYBRID_NET_DX:g} m it is kept as 'refined hybrid, dx DX, network dx NET_DX' (the "
                          "network's front smear upstream of the patch sets when water reaches it)")
     ap.add_argument("--same-slab", action="store_true",
                     help="only run full-3D for --duration with its slabs half a slab back, where the hybrid reads "
-                         "(kept as \"full-3D, hybrid's slab\"): arrivals compared at one place")
+                         "(kept as \"full-3D, hybrid's slab\"; with --refine DX at that spacing, as \"full-3D, "
+                         "hybrid's slab, dx DX\"): arrivals compared at one place")
     args = ap.parse_args()
-    if args.net_dx != 5.0 and not (args.refine and args.refine_hybrid):
+    if args.net_dx != HYBRID_NET_DX and not (args.refine and args.refine_hybrid) and not args.same_slab:
         ap.error("--net-dx is the network's cell length of --refine ... --refine-hybrid; give both")
     if args.same_slab:
         from sph import schemes
         out = json.loads(Path(args.out).read_text())
-        back = 0.5 * schemes.get("stable").rc_over_dx * args.dx
+        dx = args.refine or args.dx
+        back = 0.5 * schemes.get("stable").rc_over_dx * dx
+        ref, hyb, key = ("full-3D", "hybrid", "full-3D, hybrid's slab") if not args.refine else \
+            (f"refined full-3D, dx {dx:g}", f"refined hybrid, dx {dx:g}", f"full-3D, hybrid's slab, dx {dx:g}")
         for name in args.scenes:
             mine, node = scene(name)
             points, _ = probe_points(mine, node)
-            r = run_full3d(mine, node, points, args.duration, args.dx, probe_back_m=back)
-            r.update(duration_s=args.duration, probe_back_m=back, date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+            r = run_full3d(mine, node, points, args.duration, dx, probe_back_m=back)
+            r.update(duration_s=args.duration, probe_back_m=back, load=load_average(), machine=machine_facts(),
+                     date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
             res = out["scenes"][name]
-            res["full-3D, hybrid's slab"] = r
-            print(f"{name}: arrival at the stub end's slab, full-3D {res['full-3D']['arrival_s']} s; "
-                  f"half a slab back ({back:.3f} m), full-3D {r['arrival_s']} s, hybrid {res['hybrid']['arrival_s']} s",
+            res[key] = r
+            print(f"{name}: arrival at the stub end's slab, {ref} {res[ref]['arrival_s']} s; half a slab back "
+                  f"({back:.3f} m), full-3D {r['arrival_s']} s, {hyb} {res.get(hyb, {}).get('arrival_s')} s",
                   flush=True)
             _save(out, args.out)
+        same_slab_report(out)
         return
     if args.refine:
         out = json.loads(Path(args.out).read_text())
@@ -411,11 +424,11 @@ def main():
             runs = []
             if not (args.refine_hybrid and f"refined full-3D, dx {args.refine:g}" in out["scenes"][name]):
                 runs.append(("full-3D", lambda: run_full3d(mine, node, points, args.duration, args.refine)))
-            tag = "" if args.net_dx == 5.0 else f", network dx {args.net_dx:g}"
+            tag = "" if args.net_dx == HYBRID_NET_DX else f", network dx {args.net_dx:g}"
             if args.refine_hybrid:
                 runs.append(("hybrid", lambda: run_hybrid(mine, node, points, args.duration, args.refine,
                                                           args.interval, net_dx=args.net_dx)))
-                if tag:
+                if f"network dx {args.net_dx:g}" not in out["scenes"][name]:
                     run_network(mine, node, points, 5.0, args.net_dx)      # compile
                     out["scenes"][name][f"network dx {args.net_dx:g}"] = run_network(mine, node, points,
                                                                                     args.duration, args.net_dx)
@@ -468,7 +481,8 @@ def main():
         if args.skip_full and name in old.get("scenes", {}):
             res["full-3D"] = old["scenes"][name]["full-3D"]
             # refined references (--refine) are SPH alone too: they stay
-            res.update({k: v for k, v in old["scenes"][name].items() if k.startswith("refined ")})
+            res.update({k: v for k, v in old["scenes"][name].items()
+                        if k.startswith(("refined ", "full-3D, hybrid's slab"))})
         else:
             res["full-3D"] = run_full3d(mine, node, points, args.duration, args.dx)
         print("full-3D:", res["full-3D"], flush=True)
@@ -479,7 +493,7 @@ def main():
         print(f"SPH roadways behave like Manning n = {n_sph:.3f} (the mine's: "
               f"{mine.roadways[0].manning_n:g})", flush=True)
         for tag, m in (("", mine), (", n matched", with_manning(mine, n_sph))):
-            for dx in (20.0, 5.0):
+            for dx in (20.0, 5.0, HYBRID_NET_DX):
                 run_network(m, node, points, 5.0, dx)                    # compile
                 res[f"network dx {dx:g}{tag}"] = run_network(m, node, points, args.duration, dx)
                 print(f"network dx {dx:g}{tag}:", res[f"network dx {dx:g}{tag}"], flush=True)
@@ -498,6 +512,22 @@ def main():
         out["load_end"] = load_average()
         _save(out, args.out)
     report(out, Path(args.out).with_suffix(".png"))
+
+
+def same_slab_report(out):
+    """Arrivals read at one place, the hybrid's slab (half a slab nearer the node than
+    full-3D's own): each hybrid against the full-3D run there at its own spacing."""
+    for name, res in out["scenes"].items():
+        for key in [k for k in res if k.startswith("full-3D, hybrid's slab")]:
+            ref = res[key]
+            dx = key.rsplit(" ", 1)[1] if key.endswith(tuple("0123456789")) else None
+            hybrids = ["hybrid"] if dx is None else [k for k in res if k.startswith(f"refined hybrid, dx {dx}")]
+            for h in hybrids:
+                if h not in res:
+                    continue
+                ea = np.abs(np.array(res[h]["arrival_s"]) - ref["arrival_s"]) / np.array(ref["arrival_s"])
+                print(f"{name}: {h} arrival {' / '.join(f'{x:.1f}' for x in res[h]['arrival_s'])} s against {key} "
+                      f"{' / '.join(f'{x:.1f}' for x in ref['arrival_s'])} s: {float(np.nanmax(ea)):.1%}")
 
 
 def manning_depths(name, res):
@@ -573,6 +603,8 @@ def report(out, png):
                 print(f"  {model}: split {fmt(r['share'], '.3f')}" + ("" if math.isnan(es) else f" ({es:.3f})") +
                       f", depth {fmt(r['depth_m'], '.3f')} m ({ed:.1%}), arrival "
                       f"{fmt(r['arrival_s'], '.1f')} s ({ea:.1%}), wall {r['wall_s']:.3g} s")
+    print()
+    same_slab_report(out)
     # the spacing-converged full-3D depth, where three spacings allow it (converged_full3d)
     for name, res in out["scenes"].items():
         est = converged_full3d(out["dx_sph_m"], res)
@@ -622,9 +654,25 @@ def converged_full3d(dx0, res):
             "band_m": np.abs(d1 - d2)}
 
 
+def refined_errors(res):
+    """(model, row, split error, arrival error, depth error) of the refined hybrids
+    against the refined full-3D at their spacing."""
+    rows = []
+    for key in [k for k in res if k.startswith("refined full-3D, dx ")]:
+        ref = res[key]
+        for model in [k for k in res if k.startswith(key.replace("refined full-3D", "refined hybrid"))]:
+            r = res[model]
+            es = float(np.max(np.abs(np.array(r["share"]) - ref["share"]))) if len(ref["share"]) > 1 else math.nan
+            ea = float(np.nanmax(np.abs(np.array(r["arrival_s"]) - ref["arrival_s"]) / np.array(ref["arrival_s"])))
+            ed = float(np.nanmax(np.abs(np.array(r["depth_m"]) - ref["depth_m"]) / np.array(ref["depth_m"])))
+            rows.append((model, r, es, ea, ed))
+    return rows
+
+
 def plot(out, png):
-    """Error against wall time: a colour per model, a marker per scene, one legend of
-    each below the panels (27 labelled points do not fit beside them)."""
+    """Error against wall time, split / depth / arrival: a colour per model, a marker per
+    scene, one legend of each below the panels (the labelled points do not fit beside
+    them). The refined hybrids are plotted against the refined full-3D."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -634,26 +682,32 @@ def plot(out, png):
     # a network run at a finer spacing (--net-dx) is plotted too
     models += sorted({m for res in out["scenes"].values() for m in res
                       if m.startswith("network dx ") and m not in models})
+    refined = sorted({m.replace("refined hybrid", "refined hybrid vs refined full-3D")
+                      for res in out["scenes"].values() for m in res if m.startswith("refined hybrid")})
+    models += refined
     colours = {m: plt.get_cmap("tab10" if len(models) <= 10 else "tab20")(k) for k, m in enumerate(models)}
     scene_marks = dict(zip(out["scenes"], "os^DvP"))
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.2))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.4))
     for name, res in out["scenes"].items():
-        for model, r, es, ea, ed, e1 in errors(res):
-            if model == "full-3D":
-                continue
-            for ax, e in zip(axes, (es, ed)):
+        points = [(m, r, es, ea, ed) for m, r, es, ea, ed, _ in errors(res) if m != "full-3D"]
+        points += [(m.replace("refined hybrid", "refined hybrid vs refined full-3D"), r, es, ea, ed)
+                   for m, r, es, ea, ed in refined_errors(res)]
+        for model, r, es, ea, ed in points:
+            for ax, e in zip(axes, (es, ed, ea)):
                 if not math.isnan(e):
                     ax.scatter(r["wall_s"], max(e, 1e-4), marker=scene_marks[name], s=55, color=colours[model],
                                edgecolors="k", linewidths=0.4)
-    for ax, what in zip(axes, ("largest error in discharge share", "largest relative depth error")):
+    for ax, what in zip(axes, ("largest error in discharge share", "largest relative depth error",
+                               "largest relative arrival error")):
         ax.set_xscale("log"); ax.set_yscale("log")
         ax.set_xlabel("wall time (s)"); ax.set_ylabel(what); ax.grid(True, which="both", alpha=0.3)
     model_keys = [Line2D([], [], ls="", marker="o", color=colours[m], markeredgecolor="k", label=m) for m in models]
     scene_keys = [Line2D([], [], ls="", marker=mk, color="0.6", markeredgecolor="k", label=f"scene {n}")
                   for n, mk in scene_marks.items()]
     fig.legend(handles=model_keys + scene_keys, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle("hybrid 1D-3D against full-3D SPH: error against wall time (reference: full-3D)")
-    fig.tight_layout(rect=(0, 0.2, 1, 1))
+    fig.suptitle(f"hybrid 1D-3D against full-3D SPH: error against wall time (reference: full-3D at dx "
+                 f"{out['dx_sph_m']:g} m; refined hybrids against the refined full-3D)")
+    fig.tight_layout(rect=(0, 0.22, 1, 1))
     fig.savefig(png, dpi=110)
 
 

@@ -15,11 +15,14 @@ measured range (linear between entries, held within 30 % beyond the end ones); o
 it, or when the downstream depths have moved, it says so and the caller measures again
 or, out of budget, uses the nearest entry and warns.
 
-The node then behaves as a reservoir with those coefficients (``Surrogate``): the
-water that reaches the inflow interface is taken in and leaves, split by the measured
-shares, into the outflow interface nodes, with the residence time the patch measured
-(its storage over its inflow), so a front crosses the junction in the time it took in
-SPH.  Every transfer is counted on both sides, like online.
+The node then behaves as a delay and a reservoir with those coefficients
+(``Surrogate``): the water that reaches the inflow interface is taken in, crosses in the
+transit time the patch measured (when its outflow began to answer its inflow,
+``transit_time``) and leaves, split by the measured shares, into the outflow interface
+nodes, with the rest of the residence time the patch measured (its storage over its
+inflow) as the reservoir's, so a front crosses the junction in the time it took in SPH
+and the junction holds the water it held there.  Every transfer is counted on both
+sides, like online.
 """
 from __future__ import annotations
 
@@ -55,6 +58,13 @@ Q_RANGE = 0.3
 DEPTH_SLACK_M = 0.1
 #: the inflow is smoothed over this time (s) before the table is read
 SMOOTH_S = 5.0
+#: s: a measured patch's outflow counts as answering its inflow once it has passed on this
+#: many seconds' worth of it; the table's transit delay puts its front there
+#: (``transit_time``): a second of inflow is 64 particles at 1 m^3/s and dx 0.25 m, past
+#: the first few that run ahead of the front. The hybrid study's pieces measured from dry
+#: at 1 m^3/s, dx 0.25 m: 10.1 / 9.9 / 2.8 s (tee, fork, inrush heading), 10.3 / 10.0 / 3.3 s
+#: at 0.5 s and 9.9 / 9.7 / 2.1 s at 2 s
+TRANSIT_ONSET_S = 1.0
 #: m: an outflow roadway is fully open to the junction while its water stands no higher
 #: than the junction's surface, and closes linearly as that water rises this much above
 #: it (a roadway backed up to the junction, such as a dead-end heading that has filled,
@@ -83,6 +93,9 @@ class ClosureEntry:
     scheme: str
     key: str = ""
     outflow_fraction: float = 1.0    # outflow over the last two windows / inflow
+    #: s, the delay before the junction's outflow begins to answer its inflow (``transit_time``):
+    #: the front's crossing; the rest of the residence time, stored_m3 / q_in, is storage
+    transit_s: float = 0.0
     cached: bool = False
 
     @property
@@ -105,8 +118,9 @@ class ClosureEntry:
 #: 3 = entries carry their outflow fraction; 4 = rock walls with the roadways' Manning n;
 #: 5 = the rock walls' film terms (Manning's stress under streams a particle deep) and
 #: walls that take no tension; 6 = the rock walls' stress independent of how high above
-#: the wall the water rides (per-pair covered wall, sph.walls.wall_cover)
-MEASUREMENT_VERSION = 6
+#: the wall the water rides (per-pair covered wall, sph.walls.wall_cover); 7 = entries carry
+#: their transit time
+MEASUREMENT_VERSION = 7
 
 
 def piece_key(piece, dx: float, scheme: str) -> dict:
@@ -232,8 +246,10 @@ def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stab
     fl = sim.fluid()
     k_in = [s.roadway for s in pc.stubs].index(pc.inflow_stub.roadway) if pc.inflow_stub is not None else None
     node_depth, _ = detail.node_water(pc, fl)
+    stored = float(fl["m"].sum() / detail.RHO0)
+    transit = transit_time([outlets[r].records for r in names], q_real, stored / q_real) if steady else 0.0
     e = ClosureEntry(q_in=q_real, shares={r: float(x) for r, x in zip(names, shares)},
-                     stored_m3=float(fl["m"].sum() / detail.RHO0), node_depth_m=node_depth,
+                     stored_m3=stored, node_depth_m=node_depth, transit_s=transit,
                      inflow_depth_m=float(vals[2 * k_in]) if k_in is not None else node_depth,
                      downstream_depth_m={r: d for r, (d, _) in downstream.items()}, steady=steady, sim_time_s=sim.t,
                      wall_s=_time.perf_counter() - w0, dx_m=dx, scheme=scheme, key=key,
@@ -241,6 +257,55 @@ def measure(piece, q: float, downstream: dict, *, dx: float, scheme: str = "stab
     if cache is not None and e.usable:
         cache.put(e)
     return e
+
+
+def transit_time(outflow_records, q_m3s: float, residence_s: float) -> float:
+    """The delay (s) before a junction's outflow answers its inflow, from a measurement run
+    from dry at a constant inflow ``q_m3s``: ``outflow_records`` are the outlets'
+    ``Absorber.records`` (per interval: start s, end s, mass kg, ...), ``residence_s``
+    the mean time water spends in the patch at the steady state (its storage over q).
+
+    The table's junction is a pure delay L followed by a linear reservoir of time constant
+    residence - L: mass fixes their sum (a patch filled from dry holds the integral of
+    inflow less outflow, q times the mean residence time), and L is the delay with which
+    the model's outflow has passed on ``TRANSIT_ONSET_S`` seconds' worth of the inflow when
+    the measured one had: the front leaves the junction when it left the patch. A plug
+    flow gives L = residence, a well-mixed pool L = 0, and a delay before a pool that
+    delay. An outflow that never passed that much on gives 0."""
+    if not (q_m3s > 0.0 and residence_s > 0.0) or not any(len(r) for r in outflow_records):
+        return 0.0
+    t_end = max(r[-1][1] for r in outflow_records if len(r))
+    grid = np.linspace(0.0, t_end, max(int(round(t_end / 0.01)), 1) + 1)
+    total = np.zeros_like(grid)
+    for recs in outflow_records:
+        if not len(recs):
+            continue
+        ends = np.array([0.0] + [r[1] for r in recs])
+        cum = np.concatenate(([0.0], np.cumsum([r[2] for r in recs]))) / detail.RHO0
+        total += np.interp(grid, ends, cum)
+    onset = TRANSIT_ONSET_S * q_m3s
+    k = int(np.searchsorted(total, onset))       # the cumulative outflow never falls
+    if k >= len(grid):
+        return 0.0
+    t_c = float(grid[k]) if k == 0 or total[k] == total[k - 1] else \
+        float(np.interp(onset, total[k - 1:k + 1], grid[k - 1:k + 1]))
+
+    def passed_on(lag):
+        """m^3 the model has passed on by t_c."""
+        tau, x = residence_s - lag, t_c - lag
+        if x <= 0.0:
+            return 0.0
+        return q_m3s * (x if tau <= 0.0 else x - tau * -math.expm1(-x / tau))
+
+    lo, hi = 0.0, min(t_c, residence_s)
+    if passed_on(lo) <= onset:
+        return 0.0              # faster than any pool filled from the start: no delay
+    if passed_on(hi) >= onset:
+        return hi
+    for _ in range(60):          # passed_on falls with the delay: bisection to ~1e-15 s
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if passed_on(mid) > onset else (lo, mid)
+    return 0.5 * (lo + hi)
 
 
 @dataclass
@@ -275,6 +340,13 @@ class JunctionTable:
         return sh, lerp(a.stored_m3, b.stored_m3), lerp(a.node_depth_m, b.node_depth_m), \
             lerp(a.inflow_depth_m, b.inflow_depth_m)
 
+    def transit(self, q: float, downstream: dict | None = None) -> float:
+        """The junction's transit delay (s) at inflow ``q``: linear between the entries
+        around it, the end entry's beyond them."""
+        es = [e for e in self.entries if downstream is None or e.covers(q, downstream)] or self.entries
+        qs = np.array([e.q_in for e in es])
+        return float(np.interp(q, qs, [e.transit_s for e in es]))
+
 
 def outflow_openings(junction_level_m: float, downstream: dict, ramp_m: float = BACKED_UP_RAMP_M) -> dict:
     """How far each outflow roadway is open to the junction's water, 0 to 1.
@@ -299,15 +371,40 @@ def open_shares(shares: dict, openings: dict) -> dict | None:
     return {r: x / total for r, x in scaled.items()} if total > 0.0 else None
 
 
-@dataclass
 class Surrogate:
-    """A node run by its junction table: a reservoir that takes in what reaches it and
-    lets it out, split by the measured shares, at the rate that holds the measured
-    storage for the current inflow."""
+    """A node run by its junction table: water that reaches it crosses in the measured
+    transit time (``JunctionTable.transit``), then a reservoir lets it out, split by the
+    measured shares, at the rate that holds the measured storage for the current inflow.
 
-    table: JunctionTable
-    stored_m3: float = 0.0
-    q_smooth: float = 0.0
+    ``stored_m3`` is all the water the junction holds, in transit and in its reservoir.
+    Given at the start, the part a steady inflow ``q_smooth`` keeps in transit (q times
+    the transit time) is taken to have arrived at that rate over the transit time, the
+    rest to be in the reservoir: a patch that becomes a table holding its measured water
+    is then at the table's steady state."""
+
+    def __init__(self, table: JunctionTable, stored_m3: float = 0.0, q_smooth: float = 0.0):
+        self.table = table
+        self.q_smooth = float(q_smooth)
+        #: water in transit, in order of arrival: [age of its oldest water s, the span it
+        #: arrived over s, m^3, m^3 of it that has crossed]; it crosses as it ages past the
+        #: transit time, evenly over its span, so a steady inflow keeps exactly q times the
+        #: transit time in transit whatever the step
+        self.transit: list = []
+        lag = table.transit(self.q_smooth) if table.entries else 0.0
+        moving = min(max(float(stored_m3), 0.0), self.q_smooth * lag)
+        if moving > 0.0:
+            self.transit.append([lag, lag, moving, 0.0])
+        self.reservoir_m3 = float(stored_m3) - moving
+
+    @property
+    def stored_m3(self) -> float:
+        return self.reservoir_m3 + math.fsum(v - moved for _, _, v, moved in self.transit)
+
+    @stored_m3.setter
+    def stored_m3(self, m3: float) -> None:
+        # all of it handed over at once (the network takes the node): nothing left in transit
+        self.transit = []
+        self.reservoir_m3 = float(m3)
 
     def step(self, inflow_m3: float, dt: float, downstream: dict | None = None,
              openings: dict | None = None) -> dict:
@@ -317,27 +414,42 @@ class Surrogate:
         have taken; with every roadway closed the junction holds its water."""
         a = dt / (SMOOTH_S + dt)
         self.q_smooth += a * (inflow_m3 / dt - self.q_smooth)
-        self.stored_m3 += inflow_m3
         shares, keep, _, _ = self.table.lookup(self.q_smooth, downstream)
+        lag = self.table.transit(self.q_smooth, downstream)
+        for parcel in self.transit:
+            parcel[0] += dt
+        if inflow_m3 != 0.0:
+            self.transit.append([dt, dt, inflow_m3, 0.0])     # it arrived over the step
+        for parcel in self.transit:
+            age, span, m3, moved = parcel
+            crossed = m3 * min(max((age - lag) / span, 0.0), 1.0)
+            if crossed > moved:
+                self.reservoir_m3 += crossed - moved
+                parcel[3] = crossed
+        while self.transit and self.transit[0][3] >= self.transit[0][2]:
+            self.transit.pop(0)
         if openings is not None:
             opened = open_shares(shares, openings)
             if opened is None:
                 return {r: 0.0 for r in shares}
             shares = opened
-        # a reservoir whose residence time is the measured one, V(q)/q: at the measured
-        # state it holds V and passes q on; a front arriving (q still small) is held
-        # back as long as the water takes to cross the junction, up to 3x the residence
-        # time of the smallest measured inflow (water left when the inflow stops drains)
+        # a reservoir whose residence time, with the transit, is the measured one, V(q)/q:
+        # at the measured state it holds V and passes q on; a front arriving (q still
+        # small) is held back as long as the water takes to cross the junction, up to 3x
+        # the residence time of the smallest measured inflow (water left when the inflow
+        # stops drains). Without the transit a reservoir answers at once: the study's
+        # closure tee let its first water out 6 s before full-3D's front came (docs/hybrid.md)
         e0 = self.table.entries[0]
         t_max = 3.0 * e0.stored_m3 / e0.q_in if e0.q_in > 0 else 0.0
         t_res = min(keep / self.q_smooth, t_max) if self.q_smooth > 0 else t_max
+        tau = max(t_res - lag, 0.0)
         # implicit in the storage (the release is the storage left after the step over the
-        # residence time), so that at the measured state the junction holds V between steps.
+        # time constant), so that at the measured state the junction holds V between steps.
         # Released from the storage before the step, it held V less a step's inflow there:
         # a patch that became a table (holding V) then let that step's inflow go on top of
         # its inflow over its residence time (the hybrid study's tee: 0.5 m^3 at 1 m^3/s,
         # its outflow 4.7 % over its inflow 4 s after the switch, 1.7 % over 10-20 s after)
-        release = self.stored_m3 * dt / (t_res + dt) if t_res > 0 else self.stored_m3
+        release = self.reservoir_m3 * dt / (tau + dt) if tau > 0 else self.reservoir_m3
         release = max(release, 0.0)
         names = list(shares)
         out = {r: shares[r] * release for r in names}
@@ -345,7 +457,7 @@ class Surrogate:
         # exactly `release` leaves
         if names:
             out[names[-1]] = release - math.fsum(out[r] for r in names[:-1])
-        self.stored_m3 -= math.fsum(out.values())
+        self.reservoir_m3 -= math.fsum(out.values())
         return out
 
 

@@ -203,11 +203,11 @@ def test_a_level_outlet_with_no_water_downstream_is_a_free_outfall():
 
 
 # ---------------------------------------------------------------------- closure
-def entry(q, shares, stored, down=None):
+def entry(q, shares, stored, down=None, transit=0.0):
     from coupling.closure import ClosureEntry
     return ClosureEntry(q_in=q, shares=shares, stored_m3=stored, node_depth_m=0.2, inflow_depth_m=0.3,
                         downstream_depth_m=down or {}, steady=True, sim_time_s=20.0, wall_s=1.0, dx_m=0.25,
-                        scheme="stable")
+                        scheme="stable", transit_s=transit)
 
 
 def test_a_junction_table_interpolates_between_measurements_and_knows_its_range():
@@ -244,6 +244,59 @@ def test_a_surrogate_holds_its_measured_storage_and_splits_by_the_measured_share
     front = Surrogate(t, stored_m3=0.0, q_smooth=0.0)
     out = front.step(0.2, 1.0)
     assert 0.0 < sum(out.values()) < 0.2 / 10.0
+
+
+@pytest.mark.parametrize("dt", [0.5, 2.0])
+def test_a_tables_front_crosses_the_junction_in_its_measured_transit_time(dt):
+    from coupling.closure import JunctionTable, Surrogate
+    t = JunctionTable()
+    # measured: 10 m^3 held at 1 m^3/s (10 s mean residence), of which 4 s is transit
+    t.add(entry(1.0, {"A": 0.6, "B": 0.4}, 10.0, transit=4.0))
+    # from dry, 1 m^3/s arriving: nothing leaves before the first water is 4 s old, and
+    # every cubic metre is held or has left, to rounding
+    sg = Surrogate(t)
+    released, time = 0.0, 0.0
+    while time < 4.0 - 1e-9:
+        released += sum(sg.step(dt, dt).values())
+        time += dt
+    assert released == 0.0 and sg.stored_m3 == pytest.approx(time, rel=1e-12)
+    for _ in range(int(40 / dt)):
+        out = sg.step(dt, dt)
+        released += sum(out.values())
+        time += dt
+    assert released > 0.0
+    assert released + sg.stored_m3 == pytest.approx(time, rel=1e-12)
+    # long after the front it is the measured junction: 10 m^3 held, 1 m^3/s passed on,
+    # split 0.6 / 0.4 (the reservoir's transient has decayed to e^-7 of its size)
+    assert sg.stored_m3 == pytest.approx(10.0, rel=0.01)
+    assert out["A"] / dt == pytest.approx(0.6, rel=0.01) and out["B"] / dt == pytest.approx(0.4, rel=0.01)
+    # a patch that becomes a table holding its measured water is at the table's steady
+    # state at once, whatever the exchange interval: q in, q out, 10 m^3 held
+    at = Surrogate(t, stored_m3=10.0, q_smooth=1.0)
+    for _ in range(int(20 / dt)):
+        out = at.step(dt, dt)
+        assert sum(out.values()) == pytest.approx(dt, rel=1e-9)
+    assert at.stored_m3 == pytest.approx(10.0, rel=1e-9)
+
+
+def test_a_measured_transit_puts_the_tables_outflow_onset_where_the_patchs_was():
+    from coupling.closure import transit_time
+    # outflow records (start s, end s, kg) of a plug flow: nothing for 6 s, then all of
+    # 1 m^3/s at once, 6 s mean residence: the transit is the whole residence time
+    plug = [[(0.1 * k, 0.1 * (k + 1), (100.0 if k >= 60 else 0.0)) for k in range(300)]]
+    assert transit_time(plug, 1.0, 6.0) == pytest.approx(6.0, abs=0.01)
+    # a well-mixed pool of 8 s time constant (outflow 1 - e^(-t/8), two outlets half each):
+    # no transit
+    cum = lambda t: 1000.0 * (t - 8.0 * (1.0 - math.exp(-t / 8.0)))
+    pool = [[(0.1 * k, 0.1 * (k + 1), 0.5 * (cum(0.1 * (k + 1)) - cum(0.1 * k))) for k in range(600)]] * 2
+    assert transit_time(pool, 1.0, 8.0) == pytest.approx(0.0, abs=0.05)
+    # a 3 s delay before a 5 s pool: the delay
+    late = lambda t: cum8(t - 3.0) if t > 3.0 else 0.0
+    cum8 = lambda t: 1000.0 * (t - 5.0 * (1.0 - math.exp(-t / 5.0)))
+    both = [[(0.1 * k, 0.1 * (k + 1), late(0.1 * (k + 1)) - late(0.1 * k)) for k in range(600)]]
+    assert transit_time(both, 1.0, 8.0) == pytest.approx(3.0, abs=0.05)
+    # an outflow that never answers gives none
+    assert transit_time([[(0.0, 0.1, 0.0)]], 1.0, 8.0) == 0.0
 
 
 def test_a_backed_up_outflow_closes_and_the_open_ones_take_its_share():
