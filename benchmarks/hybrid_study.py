@@ -40,6 +40,7 @@ it says how far each one, full-3D included, is from what the roughness implies.
         [--only-hybrid]     (rerun the online hybrid rows only, the rest kept from --out)
         [--refine DX]       (only full-3D again at a finer DX, a refined reference kept in --out)
         [--refine DX --refine-hybrid [--net-dx M]]   (and the hybrid with its patch at DX)
+        [--refine DX --refine-closure]   (and the closure hybrid, its patch measured at DX)
         [--same-slab --duration 30]   (only full-3D read where the hybrid reads: arrivals)
 
 prints a table and writes docs/hybrid_study.json and docs/hybrid_study.png.
@@ -384,6 +385,9 @@ def main():
                     help="with --refine: run the online hybrid at that spacing too (its patch's SPH), kept as "
                          "'refined hybrid, dx DX' and compared with the refined full-3D (a refined full-3D "
                          "already in --out is kept, not run again)")
+    ap.add_argument("--refine-closure", action="store_true",
+                    help="with --refine: run the closure hybrid at that spacing too (its patch measured at it), "
+                         "kept as 'refined closure, dx DX' (a refined full-3D already in --out is kept)")
     ap.add_argument("--net-dx", type=float, default=HYBRID_NET_DX,
                     help="with --refine-hybrid: the network's cell length (m) of that hybrid; other than the "
                          f"study's {HYBRID_NET_DX:g} m it is kept as 'refined hybrid, dx DX, network dx NET_DX' (the "
@@ -393,7 +397,8 @@ def main():
                          "(kept as \"full-3D, hybrid's slab\"; with --refine DX at that spacing, as \"full-3D, "
                          "hybrid's slab, dx DX\"): arrivals compared at one place")
     args = ap.parse_args()
-    if args.net_dx != HYBRID_NET_DX and not (args.refine and args.refine_hybrid) and not args.same_slab:
+    if args.net_dx != HYBRID_NET_DX and not (args.refine and (args.refine_hybrid or args.refine_closure)) \
+            and not args.same_slab:
         ap.error("--net-dx is the network's cell length of --refine ... --refine-hybrid; give both")
     if args.same_slab:
         from sph import schemes
@@ -422,12 +427,21 @@ def main():
             mine, node = scene(name)
             points, _ = probe_points(mine, node)
             runs = []
-            if not (args.refine_hybrid and f"refined full-3D, dx {args.refine:g}" in out["scenes"][name]):
+            if not ((args.refine_hybrid or args.refine_closure) and
+                    f"refined full-3D, dx {args.refine:g}" in out["scenes"][name]):
                 runs.append(("full-3D", lambda: run_full3d(mine, node, points, args.duration, args.refine)))
             tag = "" if args.net_dx == HYBRID_NET_DX else f", network dx {args.net_dx:g}"
             if args.refine_hybrid:
                 runs.append(("hybrid", lambda: run_hybrid(mine, node, points, args.duration, args.refine,
                                                           args.interval, net_dx=args.net_dx)))
+            if args.refine_closure:
+                def closure_run():
+                    import tempfile
+                    with tempfile.TemporaryDirectory() as cache:
+                        return run_hybrid(mine, node, points, args.duration, args.refine, args.interval, "closure",
+                                          cache, net_dx=args.net_dx)
+                runs.append(("closure", closure_run))
+            if args.refine_hybrid or args.refine_closure:
                 if f"network dx {args.net_dx:g}" not in out["scenes"][name]:
                     run_network(mine, node, points, 5.0, args.net_dx)      # compile
                     out["scenes"][name][f"network dx {args.net_dx:g}"] = run_network(mine, node, points,
@@ -436,7 +450,7 @@ def main():
                 r = run()
                 r.update(load=load_average(), machine=machine_facts(),
                          date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
-                out["scenes"][name][f"refined {what}, dx {args.refine:g}" + (tag if what == "hybrid" else "")] = r
+                out["scenes"][name][f"refined {what}, dx {args.refine:g}" + (tag if what != "full-3D" else "")] = r
                 print(f"{name}: {what} at dx {args.refine:g}:", r, flush=True)
                 _save(out, args.out)
         report(out, Path(args.out).with_suffix(".png"))
@@ -591,7 +605,7 @@ def report(out, png):
             ref = res[key]
             print(f"\n{name}, against {key} (wall {ref['wall_s']:.0f} s, {ref['particles']} particles; "
                   f"depth {fmt(ref['depth_m'], '.3f')} m, arrival {fmt(ref['arrival_s'], '.1f')} s):")
-            same = key.replace("refined full-3D", "refined hybrid")
+            same = (key.replace("refined full-3D", "refined hybrid"), key.replace("refined full-3D", "refined closure"))
             finer = [k for k in res if k.startswith("network dx ") and not k.endswith("matched")
                      and k not in ("network dx 20", "network dx 5")]
             for model in ("network dx 5", "hybrid", "closure", "full-3D", *finer,
@@ -656,11 +670,12 @@ def converged_full3d(dx0, res):
 
 def refined_errors(res):
     """(model, row, split error, arrival error, depth error) of the refined hybrids
-    against the refined full-3D at their spacing."""
+    (online and closure) against the refined full-3D at their spacing."""
     rows = []
     for key in [k for k in res if k.startswith("refined full-3D, dx ")]:
         ref = res[key]
-        for model in [k for k in res if k.startswith(key.replace("refined full-3D", "refined hybrid"))]:
+        for model in [k for k in res if k.startswith((key.replace("refined full-3D", "refined hybrid"),
+                                                        key.replace("refined full-3D", "refined closure")))]:
             r = res[model]
             es = float(np.max(np.abs(np.array(r["share"]) - ref["share"]))) if len(ref["share"]) > 1 else math.nan
             ea = float(np.nanmax(np.abs(np.array(r["arrival_s"]) - ref["arrival_s"]) / np.array(ref["arrival_s"])))
@@ -682,16 +697,17 @@ def plot(out, png):
     # a network run at a finer spacing (--net-dx) is plotted too
     models += sorted({m for res in out["scenes"].values() for m in res
                       if m.startswith("network dx ") and m not in models})
-    refined = sorted({m.replace("refined hybrid", "refined hybrid vs refined full-3D")
-                      for res in out["scenes"].values() for m in res if m.startswith("refined hybrid")})
+    vs = lambda m: m.replace("refined hybrid", "refined hybrid vs refined full-3D").replace(
+        "refined closure", "refined closure vs refined full-3D")
+    refined = sorted({vs(m) for res in out["scenes"].values() for m in res
+                      if m.startswith(("refined hybrid", "refined closure"))})
     models += refined
     colours = {m: plt.get_cmap("tab10" if len(models) <= 10 else "tab20")(k) for k, m in enumerate(models)}
     scene_marks = dict(zip(out["scenes"], "os^DvP"))
     fig, axes = plt.subplots(1, 3, figsize=(15, 5.4))
     for name, res in out["scenes"].items():
         points = [(m, r, es, ea, ed) for m, r, es, ea, ed, _ in errors(res) if m != "full-3D"]
-        points += [(m.replace("refined hybrid", "refined hybrid vs refined full-3D"), r, es, ea, ed)
-                   for m, r, es, ea, ed in refined_errors(res)]
+        points += [(vs(m), r, es, ea, ed) for m, r, es, ea, ed in refined_errors(res)]
         for model, r, es, ea, ed in points:
             for ax, e in zip(axes, (es, ed, ea)):
                 if not math.isnan(e):
