@@ -431,7 +431,8 @@ def _format_patches(pd: dict) -> list[str]:
             for m in r.get("measurements", []):
                 src = "from the cache" if m["from_cache"] else f"{m['wall_s']:.0f} s"
                 sh = ", ".join(f"{k} {v:.2f}" for k, v in m["shares"].items())
-                what.append(f"measured at {m['q_in_m3_s']:.3g} m3/s ({src}): split {sh}")
+                cross = f", a front crosses it in {m['transit_s']:.0f} s" if m.get("transit_s") else ""
+                what.append(f"measured at {m['q_in_m3_s']:.3g} m3/s ({src}): split {sh}{cross}")
             if r.get("closed_at_s") is not None:
                 what.append(f"handed to the network at {format_clock(r['closed_at_s'])} ({r['closed_because']})")
             worst = max((abs(i["mismatch_m3"]) for i in r.get("interfaces", [])), default=0.0)

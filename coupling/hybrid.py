@@ -155,10 +155,11 @@ class Patch:
                 "backed_over_emitter_m3": self.back_m3, "handed_to_node_m3": self.handed_m3,
                 "interfaces": [{"roadway": i.roadway, "role": i.role, "node": i.net_node,
                                 "crossed_sph_m3": i.sph_m3, "crossed_network_m3": i.net_m3,
-                                "mismatch_m3": i.mismatch_m3} for i in self.interfaces]}
+                                "mismatch_m3": i.mismatch_m3, "crossed_momentum_kg_m_s": i.momentum_kgms}
+                               for i in self.interfaces]}
         if self.mode == "closure":
             d["measurements"] = [{"q_in_m3_s": e.q_in, "shares": e.shares, "stored_m3": e.stored_m3,
-                                  "steady": e.steady, "outflow_fraction": e.outflow_fraction, "used": e.usable,
+                                  "transit_s": e.transit_s, "steady": e.steady, "outflow_fraction": e.outflow_fraction, "used": e.usable,
                                   "sim_time_s": e.sim_time_s, "wall_s": e.wall_s,
                                   "from_cache": e.cached} for e in self.measurements]
             d["min_inflow_m3_s"] = self.q_min

@@ -36,6 +36,8 @@ def test_a_forecast_with_a_patch_states_it_and_its_balance(hybrid_run):
     # water crossed into the network within 30 s and both sides counted the same
     (itf,) = run["interfaces"]
     assert itf["crossed_sph_m3"] > 0.5
+    # and the momentum it crossed with, downstream (positive along the roadway)
+    assert itf["crossed_momentum_kg_m_s"] > 0.0
     assert abs(itf["mismatch_m3"]) <= 1e-12 * s["inflow_volume_m3"]
     # 0.4 m3/s for 30 s came in, and the hybrid balance closes (network + patch)
     assert s["inflow_volume_m3"] == pytest.approx(12.0, rel=1e-9)

@@ -473,6 +473,10 @@ def test_a_closure_patch_conserves_water_and_reuses_its_measurement(closure_cach
     # (0.94 of the inflow over both, measured; 0.85 leaves room for that rise); never
     # more out than in
     assert e.usable and 0.85 < e.outflow_fraction <= 1.05
+    # the front needs time to cross the 7 m stub from the face to the outlet (1-3 m/s), and
+    # the transit is part of the water's mean residence, never all of it here (a pool forms
+    # at the face): measured 2.2 s of 8.1 s
+    assert 1.0 < e.transit_s < e.stored_m3 / e.q_in, (e.transit_s, e.stored_m3 / e.q_in)
     (itf,) = p.interfaces
     assert abs(itf.mismatch_m3) <= 1e-12 * h.inflow_volume
     assert abs(h.mass_balance_error()) <= 1e-9 * h.inflow_volume
