@@ -1602,6 +1602,29 @@ def any_open_volume(net, eta, V, is_unknown, slot_area):
 
 
 @jit
+def end_water_depth(v, f, net, eta, V, depth):
+    """Depth (m) of the water that node v stands over the invert of face f, a roadway's
+    end face. A node holds the half segments of its roadways, so the end face lies half a
+    segment from the node and, where the roadway falls away from the node, its invert
+    lies below the node's floor: the node's floor over it is not water. So the node's
+    water counts only where it has some, and by its volume's level, which is also right
+    for a pool that lies below the node's floor in the half segment falling to this face
+    (a dry demo mine read 0.5-0.8 m in its sloping roadways and 6 m in its shafts when
+    this took the node's floor plus depth). A fixed-level outlet: its level over the
+    invert; a free outfall: the control depth of what flows out (the face lies half a
+    cell up the roadway from the brink, ``free_outfall_depth``)."""
+    vkind = net[0][0]
+    fz = net[1][2]
+    if vkind[v] == FREE:
+        return depth[v]
+    if vkind[v] == FIXED:
+        return max(net[4][v] - fz[f], 0.0)
+    if V[v] > 0.0:
+        return max(eta[v] - fz[f], 0.0)
+    return 0.0
+
+
+@jit
 def report_fields(net, eta, V, Af, mode, Q, r_crown, depth, level, edge_depth, edge_filled):
     """What a report shows, per node and roadway, in one pass (on the 10,000-roadway mine
     the per-node Python loop this replaces cost 0.3 s a report, more than the hour of
@@ -1609,7 +1632,8 @@ def report_fields(net, eta, V, Af, mode, Q, r_crown, depth, level, edge_depth, e
 
     depth: water depth at each node (m, node_water_depth; a fixed-level outlet's level over
     its floor); level: its water surface (m), the piezometric level where surcharged;
-    edge_depth: the deepest water in each roadway (m), over its cells or at its ends;
+    edge_depth: the deepest water in each roadway (m), over its cells or at its ends
+    (end_water_depth);
     edge_filled: the fraction of each roadway's cells full to the roof (a roadway too short
     for a cell of its own: 1 when the water at both ends stands over its roof)."""
     vkind = net[0][0]
@@ -1632,7 +1656,8 @@ def report_fields(net, eta, V, Af, mode, Q, r_crown, depth, level, edge_depth, e
         c0 = r_cell0[rd]
         n = r_ncell[rd]
         f0 = r_face0[rd]
-        d = max(level[r_from[rd]] - fz[f0], level[r_to[rd]] - fz[f0 + n], 0.0)
+        d = max(end_water_depth(r_from[rd], f0, net, eta, V, depth),
+                end_water_depth(r_to[rd], f0 + n, net, eta, V, depth))
         nfull = 0
         for i in range(c0, c0 + n):
             if V[i] > 0.0 and eta[i] - vz0[i] > d:

@@ -43,7 +43,7 @@ class Snapshot:
     node_level: np.ndarray        # m, water surface (piezometric) elevation
     edge_discharge: np.ndarray    # m^3/s, positive from -> to
     edge_velocity: np.ndarray     # m/s, positive from -> to
-    edge_depth: np.ndarray        # m, deepest cell of the roadway
+    edge_depth: np.ndarray        # m, deepest water in the roadway: its cells and its ends (kernels.end_water_depth)
     edge_filled: np.ndarray       # fraction of the roadway's cells full to the roof (0..1)
     flooded_volume: float         # m^3 of water in the mine
     inflow_volume: float          # m^3 that entered since t = 0

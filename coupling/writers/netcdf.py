@@ -14,7 +14,7 @@ Layout (``ncdump -h`` of a written file shows the same, with every attribute)::
     time                        s since the inrush start ("seconds since <start>")
     water_depth, water_level    (time, node) m
     discharge, velocity         (time, edge) m3 s-1, m s-1 (positive from -> to)
-    edge_water_depth            (time, edge) m, deepest cell of the roadway
+    edge_water_depth            (time, edge) m, deepest water in the roadway (cells and ends)
     arrival_time, impassable_time, max_water_depth          (node)
     max_discharge, filled_time                               (edge)
     flooded_volume, inflow_volume, outflow_volume           (time) m3
@@ -71,7 +71,7 @@ _SERIES_EDGE = {
                       source="edge_discharge"),
     "velocity": dict(units="m s-1", long_name="mean velocity at roadway mid-length, positive from -> to",
                      source="edge_velocity"),
-    "edge_water_depth": dict(units="m", long_name="water depth in the deepest cell of the roadway",
+    "edge_water_depth": dict(units="m", long_name="deepest water in the roadway, over its cells and at its end faces",
                              source="edge_depth"),
 }
 _VOLUMES = {

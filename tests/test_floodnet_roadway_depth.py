@@ -1,0 +1,74 @@
+"""The depth the network reports for a roadway is water in that roadway: the deepest over
+its cells and at its two ends. A dry roadway reads nothing, whatever its slope.
+
+A node's volume holds the half segments of its roadways, so a roadway's end face lies
+half a segment from the node, and where the roadway falls away from the node its invert
+lies below the node's floor. Counting the node's floor over that invert as water made
+every dry sloping roadway of the demo mine read 0.5-0.8 m (its shafts 6 m) from the first
+report, over the 0.5 m at which a roadway is impassable on foot: `mineflood escape` found
+no route out of parts of the mine that never saw water (``kernels.end_water_depth``).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mines
+from floodnet.model import FloodModel, Scenario, Settings
+from mines import CrossSection, Mine, Node, Roadway
+
+RECT = CrossSection("rectangle", 3.6, 3.0)
+SLOPE = 0.05
+DX = 5.0
+
+
+def test_a_dry_mine_reads_no_water_in_any_roadway_sloping_or_vertical():
+    model = FloodModel(mines.load("demo"), Scenario(duration=600.0, report_interval=600.0), Settings())
+    snap = model.snapshot()
+    # nothing has flowed in yet: exactly zero, not a small number (the demo has shafts,
+    # dips and roadways on up to ~50 % whose ends lie below their nodes' floors)
+    assert np.all(np.asarray(snap.edge_depth) == 0.0)
+
+
+def test_roadways_the_water_has_not_reached_read_dry_during_a_flood():
+    mine = mines.load("demo")
+    model = FloodModel(mine, Scenario(duration=600.0, report_interval=600.0), Settings())
+    model.advance_to(600.0)
+    net = model.net
+    depth = np.asarray(model.snapshot().edge_depth)
+    node_v = model.V[:net.n_nodes]
+    dry = []
+    for rd in range(net.n_roadways):
+        c0, n = net.r_cell0[rd], net.r_ncell[rd]
+        if (np.all(model.V[c0:c0 + n] <= 0.0) and node_v[net.r_from[rd]] <= 0.0
+                and node_v[net.r_to[rd]] <= 0.0):
+            dry.append(rd)
+    # ten minutes of a 2 m^3/s inrush reach a dozen of the 97 roadways: most stay dry
+    assert len(dry) > 50
+    assert np.all(depth[dry] == 0.0)
+    assert depth.max() > 0.5           # and the flooded ones do read their water
+
+
+def sump_roadway() -> Mine:
+    """A 40 m roadway falling 5 % from A to a dead end B (a sump)."""
+    m = Mine(name="sump")
+    m.nodes = [Node("A", 0.0, 0.0, 0.0), Node("B", 40.0, 0.0, -40.0 * SLOPE)]
+    m.roadways = [Roadway("R", "A", "B", RECT, manning_n=0.03)]
+    return m
+
+
+@pytest.mark.parametrize("pool_m", [0.3, 1.2])
+def test_a_pool_at_a_roadways_low_end_reads_its_depth_and_its_dry_high_end_nothing(pool_m):
+    mine = sump_roadway()
+    model = FloodModel(mine, Scenario(duration=10.0, report_interval=10.0), Settings(dx=DX))
+    z_b = -40.0 * SLOPE
+    model.fill_to_level(z_b + pool_m)
+    depth = float(model.snapshot().edge_depth[0])
+    # the roadway's end face lies half a cell up from B, so the deepest water the roadway
+    # itself holds is the pool's depth at B less at most the floor's fall over that half
+    # cell; the dry node A, 2 m above the pool, adds nothing
+    half_cell_fall = SLOPE * DX / 2.0
+    assert pool_m - half_cell_fall - 1e-9 <= depth <= pool_m + 1e-9
+    # and water at rest stays where it is: the same reading after 10 s
+    model.advance_to(10.0)
+    assert float(model.snapshot().edge_depth[0]) == pytest.approx(depth, abs=1e-9)
