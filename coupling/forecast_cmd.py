@@ -97,6 +97,10 @@ def output_format(path: str, fmt: str | None) -> str:
     return fmt
 
 
+#: report times of one forecast: a day at 1 s; the demo mine's file would be ~10 GB at a million
+MAX_REPORTS = 100_000
+
+
 def check_output(path: str, fmt: str, inputs=()) -> Path:
     """Fail early (exit 2) when the output cannot be written, before the mine is even loaded;
     ``inputs`` are the files the run reads, which the output may not replace."""
@@ -177,6 +181,11 @@ def build_inrushes(mine, *, node, rate, decay, ramp, hydrograph_csv, stop, spec=
                 h = Hydrograph("constant", rate=float(rate))
         elif hydrograph_csv is not None:
             h = read_hydrograph_csv(Path(hydrograph_csv), "--hydrograph")
+            from mines.validate import FLOW_LIMIT_M3S
+            if float(np.max(h.rates)) > FLOW_LIMIT_M3S:
+                raise BadInput(f"{hydrograph_csv}: an inflow of {float(np.max(h.rates)):g} m3/s is beyond "
+                               f"{FLOW_LIMIT_M3S:g} m3/s, a unit slip; give the rates in m3/s "
+                               f"(1 m3/h = 1/3600 m3/s)")
         else:
             if len(file_inr) != 1:
                 raise BadInput(f"{mine.source}: --inrush {node} needs an inflow: give --rate Q (m3/s) or "
@@ -735,6 +744,10 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
     if rep > dur:
         raise BadInput(f"--report {report}: the report interval ({format_duration(rep)}) is longer than the "
                        f"duration ({format_duration(dur)}); give a shorter --report")
+    if dur / rep > MAX_REPORTS:
+        raise BadInput(f"--report {report}: {dur / rep:,.0f} report times over {format_duration(dur)}, more than "
+                       f"the {MAX_REPORTS:,} a forecast file holds; give --report "
+                       f"{math.ceil(dur / MAX_REPORTS)}s or longer")
     tau = _duration(decay, "--decay") if decay is not None else None
     ramp_s = _duration(ramp, "--ramp", positive=False) if ramp is not None else None
     stop_s = _duration(stop, "--stop") if stop is not None else None

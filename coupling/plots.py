@@ -408,9 +408,14 @@ def plot_all(nc_path, out_dir=None, *, nodes=None, path=None, times_h=None, dpi=
     ``<stem>_plan.png``, ``_hydrographs.png``, ``_volumes.png``, ``_profile.png``."""
     nc_path = Path(nc_path)
     out = Path(out_dir) if out_dir is not None else nc_path.parent
-    if not out.is_dir():
-        raise ForecastFileError(f"{out}: no such directory for the figures; create it first")
-    if not os.access(out, os.W_OK):
+    # a new folder for the figures is made (after the checks below), one level only: a
+    # missing parent is more likely a typing slip than a wish for a tree of folders
+    if out.exists() and not out.is_dir():
+        raise ForecastFileError(f"{out}: is a file, not a directory for the figures; give a directory")
+    if not out.exists() and not out.absolute().parent.is_dir():
+        raise ForecastFileError(f"{out}: its parent directory {out.absolute().parent} does not exist; create it "
+                                f"first (mkdir -p {out}) or give another directory")
+    if not os.access(out if out.exists() else out.absolute().parent, os.W_OK):
         raise ForecastFileError(f"{out}: the directory is not writable")
     stem = nc_path.stem
     with ForecastFile(nc_path) as ff:
@@ -423,6 +428,7 @@ def plot_all(nc_path, out_dir=None, *, nodes=None, path=None, times_h=None, dpi=
             if not (math.isfinite(h) and ff.times[0] - slack <= h * HOUR <= ff.times[-1] + slack):
                 raise ForecastFileError(f"{nc_path}: --times {h:g} h is outside the forecast, which covers "
                                         f"{ff.times[0] / HOUR:g} to {ff.times[-1] / HOUR:g} h; give times within it")
+        out.mkdir(exist_ok=True)
         made = [plan_view(ff, out / f"{stem}_plan.png", label_nodes=nodes or (), dpi=dpi),
                 hydrographs(ff, out / f"{stem}_hydrographs.png", nodes, dpi=dpi),
                 volumes(ff, out / f"{stem}_volumes.png", dpi=dpi)]

@@ -361,6 +361,11 @@ def hydrograph_from_spec(spec: dict, where: str) -> Hydrograph:
             raise MineError(f"{where}: hydrograph table holds a NaN or infinite value")
         if np.any(np.diff(arr[:, 0]) <= 0):
             raise MineError(f"{where}: hydrograph table times must increase strictly")
+        if arr[0, 0] < 0:
+            # the inflow's volume counts from the table's first row, the run from the inrush
+            # start: the water of negative times would all arrive in the first step
+            raise MineError(f"{where}: hydrograph table starts at t = {arr[0, 0]:g} s, before the inrush start "
+                            f"(t = 0 s); shift its times so that the first row is at 0 s or later")
         if np.any(arr[:, 1] < 0):
             raise MineError(f"{where}: hydrograph table rates must be >= 0")
         return Hydrograph("table", times=arr[:, 0].copy(), rates=arr[:, 1].copy(), stop_time=stop_time)

@@ -271,6 +271,9 @@ BAD_CASES = {
     "unparsable duration": (["--duration", "5parsecs"], ["--duration", "5parsecs", "10min"]),
     "zero duration": (["--duration", "0"], ["--duration", "longer than zero"]),
     "report longer than duration": (["--duration", "10min", "--report", "1h"], ["--report", "longer than"]),
+    # 18 million report times: it ran until killed
+    "report times beyond a file": (["--duration", "30min", "--report", "0.0001s"],
+                                   ["--report 0.0001s", "18,000,000 report times", "--report 1s or longer"]),
     "decay without rate": (["--decay", "1h"], ["--decay", "--rate"]),
     "rate and hydrograph": (["--rate", "1", "--hydrograph", "q.csv"], ["--rate", "--hydrograph"]),
     "missing hydrograph file": (["--hydrograph", "none.csv"], ["none.csv"]),
@@ -310,6 +313,25 @@ def test_bad_input_exits_2_naming_the_item_and_writes_nothing(case, line_mine, o
     assert r.stdout == ""
     assert os.listdir(out_dir) == []                        # no output, no temporary
     assert sorted(os.listdir(tmp_path)) == ["mines", "out"]
+
+
+def test_a_hydrograph_file_beyond_any_inrush_is_refused_as_a_rate_is(line_mine, out_dir):
+    """A table of 1e9 m3/s ran into a time step of 7e-8 s, with advice to refine --dx."""
+    csv = line_mine.parent / "big.csv"
+    csv.write_text("time_s,rate_m3s\n0,1e9\n600,1e9\n")
+    r = run_cli(line_mine, "--duration", "10min", "--hydrograph", csv, "-o", out_dir / "out.nc")
+    assert r.exit_code == 2, r.output
+    assert "big.csv" in r.stderr and "beyond 10000 m3/s" in r.stderr and "m3/s" in r.stderr
+    assert os.listdir(out_dir) == []
+
+
+def test_the_mine_file_named_as_a_csv_output_folder_is_refused_as_the_input(line_mine):
+    """-o naming the mine file (a CSV folder, by its name) was told to 'remove it'."""
+    before = line_mine.read_text()
+    r = run_cli(line_mine, "--duration", "2min", "-o", line_mine)
+    assert r.exit_code == 2, r.output
+    assert "is the input file" in r.stderr and "remove it" not in r.stderr
+    assert line_mine.read_text() == before
 
 
 def test_the_output_may_not_replace_the_mine_file(line_mine):

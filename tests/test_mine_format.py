@@ -13,6 +13,7 @@ from scipy.integrate import quad
 import mines
 from mines.formats.toml_format import read_mine, write_mine
 from mines.model import Hydrograph
+from mines.errors import MineError
 
 
 def node_record(n):
@@ -236,3 +237,30 @@ def test_capacity_pump_delivers_its_capacity_at_any_lift(tmp_path):
     (tmp_path / "cap.toml").write_text(example)
     pump = mines.load(tmp_path / "cap.toml").pumps[0]
     assert pump.flow(125.0) == 0.25
+
+
+# ------------------------------------------------------------ hydrograph CSV: no silent edits
+@pytest.mark.parametrize("text, says", [
+    # a European spreadsheet's decimal comma: 1,5 would be read as 1 with the 5 dropped
+    ("time_s,rate_m3s\n0,1,5\n600,2,5\n", "decimal comma"),
+    # a bad value right after the header is an error, not a second header
+    ("time_s,rate_m3s\n0,abc\n300,1\n", ":2:"),
+    # a first row with a number in it is data, not a header
+    ("0,abc\n300,1\n600,2\n", ":1:"),
+    # water before the inrush start would all arrive in the first step
+    ("-600,1\n600,2\n", "before the inrush start"),
+])
+def test_a_hydrograph_file_that_would_be_misread_is_refused_naming_the_line(tmp_path, text, says):
+    from mines.formats.toml_format import read_hydrograph_csv
+    p = tmp_path / "h.csv"
+    p.write_text(text)
+    with pytest.raises(MineError, match=re.escape(says)):
+        read_hydrograph_csv(p, "test")
+
+
+def test_a_hydrograph_file_with_a_header_comments_and_empty_spreadsheet_columns_reads_as_written(tmp_path):
+    from mines.formats.toml_format import read_hydrograph_csv
+    p = tmp_path / "h.csv"
+    p.write_text("# inrush at the face\ntime_s,rate_m3s,\n0,1.5,\n600,2.5,,\n\n3600,0.5\n")
+    h = read_hydrograph_csv(p, "test")
+    assert list(h.times) == [0.0, 600.0, 3600.0] and list(h.rates) == [1.5, 2.5, 0.5]

@@ -46,6 +46,19 @@ def test_plot_writes_pngs_and_lists_them(demo_nc, tmp_path):
         assert open(p, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
 
 
+def test_plot_makes_its_figures_folder_as_the_readme_tour_uses_it(demo_nc, tmp_path):
+    """`mineflood plot demo.nc -o figures/` failed with "create it first"."""
+    r = CliRunner().invoke(plot, [str(demo_nc), "-o", str(tmp_path / "figures"), "--dpi", "50"])
+    assert r.exit_code == 0, r.output
+    assert len(list((tmp_path / "figures").glob("*.png"))) == 4
+    # one level only: a missing parent is refused, and nothing is made
+    r = CliRunner().invoke(plot, [str(demo_nc), "-o", str(tmp_path / "nope" / "figures")])
+    assert r.exit_code == 2 and "does not exist" in r.output and not (tmp_path / "nope").exists()
+    # and a bad request makes no folder either
+    r = CliRunner().invoke(plot, [str(demo_nc), "-o", str(tmp_path / "figs2"), "--nodes", "L2_55"])
+    assert r.exit_code == 2 and not (tmp_path / "figs2").exists()
+
+
 def test_plot_bad_node_exits_2_naming_it(demo_nc, tmp_path):
     r = CliRunner().invoke(plot, [str(demo_nc), "-o", str(tmp_path), "--nodes", "L2_55"])
     assert r.exit_code == 2 and "L2_55" in r.output and "did you mean" in r.output

@@ -54,11 +54,13 @@ def check_output_path(path: str | os.PathLike, *, kind: str = "file", inputs=())
         # the temporary could not be renamed over the target either (an append-only folder)
         raise OutputPathError(f"{p}: a file created in {parent} cannot be removed again ({e.strerror}), so the "
                               f"output cannot be written atomically there; choose another output path") from None
+    # before the kind checks: an input file named as a CSV folder must not be called
+    # something to "remove"
+    refuse_inputs(p, inputs)
     if kind == "file" and p.is_dir():
         raise OutputPathError(f"{p}: is a directory; give a file name such as {p / 'forecast.nc'}")
     if kind == "dir" and p.exists() and not p.is_dir():
         raise OutputPathError(f"{p}: exists and is not a directory; remove it or choose another name")
-    refuse_inputs(p, inputs)
     return p
 
 

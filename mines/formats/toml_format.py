@@ -191,16 +191,35 @@ def read_hydrograph_csv(path: Path, where: str) -> Hydrograph:
         raise MineError(f"{path}: not a text file (byte {e.start} is not UTF-8); a hydrograph file is CSV text "
                         f"with columns time_s, rate_m3s") from None
     rows = []
+    header = False
     for k, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or row[0].strip().startswith("#"):
             continue
-        try:
-            rows.append([float(row[0]), float(row[1])])
-        except (ValueError, IndexError):
-            if k == 1 or not rows:
-                continue  # header
-            raise MineError(f"{path}:{k}: expected 'time_s, rate_m3s', got {','.join(row)!r}") from None
+        cells = [c.strip() for c in row]
+        while cells and not cells[-1]:
+            cells.pop()            # a spreadsheet's empty columns after the last value
+        if not cells:
+            continue
+        shown = ",".join(row)
+        numbers = [_is_number(c) for c in cells]
+        if not rows and not header and not any(numbers):
+            header = True          # one header row before the data: names, not numbers
+            continue
+        if len(cells) != 2 or not all(numbers):
+            why = (f"{len(cells)} cells, a row is two: a decimal comma (1,5 for 1.5) splits a number in two, so "
+                   f"write decimal points" if len(cells) > 2 and all(numbers) else
+                   "a row is two numbers, time in s and rate in m3/s")
+            raise MineError(f"{path}:{k}: expected 'time_s, rate_m3s', got {shown!r} ({why})")
+        rows.append([float(cells[0]), float(cells[1])])
     return hydrograph_from_spec({"kind": "table", "table": rows}, str(path))
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
 
 
 def inrush_from_dict(d: dict, base: Path, where: str, line: int | None) -> Inrush:
