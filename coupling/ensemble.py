@@ -236,7 +236,7 @@ class SampleResult:
     wall_s: float
     solver_was_warm: bool              # the solver was compiled (or loaded) in this process before the task
     worker: str = ""                   # where it ran (informative)
-    confined: bool = False             # water was forced into a mine full everywhere (FloodModel.confinement_warning)
+    confined: bool = False             # water was forced into a mine (or a closed part) full everywhere (FloodModel.confinement_warning)
 
     def flooded_by(self, times: np.ndarray) -> np.ndarray:
         """(time, node) True where the node has been flooded at or before each time."""

@@ -193,8 +193,8 @@ def confinement_warnings(result) -> list[str]:
     if not k:
         return []
     shown = ", ".join(str(i) for i in k[:8]) + (", ..." if len(k) > 8 else "")
-    return [f"in {len(k)} of {result.n_samples} scenarios (scenario {shown}) the mine was full everywhere and water "
-            f"still flowed in faster than it left: their depths after that are not a forecast (a real inrush "
+    return [f"in {len(k)} of {result.n_samples} scenarios (scenario {shown}) the mine, or a closed part of it, was full everywhere "
+            f"and water still flowed in faster than it left: their depths after that are not a forecast (a real inrush "
             f"would slow against that pressure), though when each place flooded stands. Run one of them with "
             f"'mineflood forecast' to see when and how high"]
 

@@ -9,6 +9,7 @@ report time and the Summary at the end (see floodnet.report).
 """
 from __future__ import annotations
 
+import copy
 import json
 import math
 import time as _time
@@ -175,6 +176,8 @@ class FloodModel:
         self._slot_area = np.zeros(nv)
         K.slot_areas(self._net_t, self._slot_area)
         self._confined = None   # when the water stood confined everywhere (_note_confinement)
+        self._closed = self._closed_part_masks()
+        self._part_confined = [None] * len(self._closed)
         # sources
         inr = sc.inrushes if sc.inrushes is not None else mine.inrushes
         self.inrushes = list(inr)
@@ -383,7 +386,9 @@ class FloodModel:
                        mass_balance_error=err, mass_balance_relative_error=abs(err) / scale,
                        extra={"steps": self.steps, "clipped_volume_m3": self.clipped_volume,
                               "confined": None if self._confined is None else dict(self._confined),
-                              "warnings": [w for w in [self.confinement_warning()] if w],
+                              "confined_parts": [dict(c, part=label) for (label, _, _), c
+                                                 in zip(self._closed, self._part_confined) if c is not None],
+                              "warnings": self.confinement_warnings(),
                               "newton_iterations": int(self._acc[6]), "cg_iterations": int(self._acc[7]),
                               "newton_cold_restarts": int(self._acc[8])})
 
@@ -540,41 +545,99 @@ class FloodModel:
                 self._fail(status, where, dt)
         self._note_confinement()
 
+    def _closed_part_masks(self):
+        """``(label, node ids, volume mask)`` of each part of the mine that water cannot
+        leave (no outlet, shaft top or pump out: ``mines.validate``), other than the whole
+        mine, which ``_confined`` watches."""
+        from mines.validate import _closed_parts
+        net = self.net
+        index = self.mine.node_index()
+        out = []
+        for comp in _closed_parts(self.mine, reached_only=False):
+            if len(comp) == len(self.mine.nodes):
+                continue
+            mask = np.zeros(net.n_volumes, dtype=bool)
+            inside = set(comp)
+            for nid in comp:
+                mask[index[nid]] = True
+            for rd, r in enumerate(self.mine.roadways):
+                if r.from_node in inside:
+                    c0 = int(net.r_cell0[rd])
+                    mask[c0:c0 + int(net.r_ncell[rd])] = True
+            label = (f"the closed part of {len(comp)} node{'s' if len(comp) > 1 else ''} "
+                     f"({', '.join(comp[:4])}{', ...' if len(comp) > 4 else ''})")
+            out.append((label, comp, mask & self._is_unknown))
+        return out
+
     def _note_confinement(self):
         """Note when the mine's water first stands confined everywhere (no volume dry,
         none with a free surface) and, from then on, the water forced in on top and the
         highest level: with nowhere to go, more inflow only compresses the water in the
         roadways' pressure slot (``Settings.celerity``), and the levels that follow are
-        the slot's, not a forecast.  Checked at the end of every ``advance_to``."""
-        if self._confined is None:
-            if self.inflow_volume <= 0.0 or K.any_open_volume(self._net_t, self.eta, self.V, self._is_unknown,
-                                                           self._slot_area):
-                return
+        the slot's, not a forecast.  The same for each closed part of the mine (one that
+        water cannot leave), which fills while the rest of the mine is open.  Checked at
+        the end of every ``advance_to``."""
+        if self.inflow_volume <= 0.0:
+            return
+        if self._confined is None and not K.any_open_volume(self._net_t, self.eta, self.V, self._is_unknown,
+                                                             self._slot_area):
             self._confined = {"since_s": self.time, "storage_m3": self.storage_volume(), "forced_m3": 0.0,
                               "level_max_m": -math.inf}
-        c = self._confined
-        c["forced_m3"] = max(c["forced_m3"], self.storage_volume() - c["storage_m3"])
-        c["level_max_m"] = max(c["level_max_m"], float(self.eta[self._is_unknown].max()))
+        if self._confined is not None:
+            c = self._confined
+            c["forced_m3"] = max(c["forced_m3"], self.storage_volume() - c["storage_m3"])
+            c["level_max_m"] = max(c["level_max_m"], float(self.eta[self._is_unknown].max()))
+        for k, (_, _, mask) in enumerate(self._closed):
+            held = float(self.V[mask].sum())
+            if self._part_confined[k] is None:
+                if not mask.any() or K.any_open_volume(self._net_t, self.eta, self.V, mask, self._slot_area):
+                    continue
+                self._part_confined[k] = {"since_s": self.time, "storage_m3": held, "forced_m3": 0.0,
+                                          "level_max_m": -math.inf}
+            c = self._part_confined[k]
+            c["forced_m3"] = max(c["forced_m3"], held - c["storage_m3"])
+            c["level_max_m"] = max(c["level_max_m"], float(self.eta[mask].max()))
+
+    def confinement_warnings(self) -> list[str]:
+        """The warnings for water forced into the mine, or into a closed part of it,
+        already full everywhere.  Forced water above g 100 m / a^2 of what it held (1e-3
+        at the default a = 1000 m/s) is more than a 100 m rise of head compresses into it
+        (dV/V = g dH / a^2): past that the levels are the slot's, not the rock's."""
+        from mines.measures import highest_roof
+        out = []
+        if self._confined is not None:
+            out.append(self._confinement_text("the mine", self._confined, highest_roof(self.mine),
+                                              "Give the mine its way out (an outlet or shaft_top node, or a pump "
+                                              "out of the mine), or an inrush that stops"))
+        for (label, comp, _), c in zip(self._closed, self._part_confined):
+            if c is None:
+                continue
+            part = copy.copy(self.mine)
+            inside = set(comp)
+            part.nodes = [n for n in self.mine.nodes if n.id in inside]
+            part.roadways = [r for r in self.mine.roadways if r.from_node in inside]
+            out.append(self._confinement_text(label, c, highest_roof(part),
+                                              "Join it to the rest of the mine if a roadway does, give it its way "
+                                              "out, or an inrush that stops"))
+        return [w for w in out if w]
 
     def confinement_warning(self) -> str | None:
-        """The warning for a run that forced water into a mine already full everywhere,
-        or None.  Forced water above g 100 m / a^2 of what the mine held (1e-3 at the
-        default a = 1000 m/s) is more than a 100 m rise of head compresses into it
-        (dV/V = g dH / a^2): past that the levels are the slot's, not the rock's."""
-        c = self._confined
-        if c is None or c["forced_m3"] <= K.G * 100.0 / self.settings.celerity ** 2 * c["storage_m3"]:
+        """The first of ``confinement_warnings`` (the whole mine's if any), or None."""
+        w = self.confinement_warnings()
+        return w[0] if w else None
+
+    def _confinement_text(self, label, c, roof_m, fix) -> str | None:
+        if c["forced_m3"] <= K.G * 100.0 / self.settings.celerity ** 2 * c["storage_m3"]:
             return None
-        from mines.measures import highest_roof
         t = c["since_s"]
         when = f"t = {t:,.0f} s ({t / 3600:.2f} h)"
-        return (f"{self.mine.source}: by {when} the mine was full everywhere (every roadway, node "
+        return (f"{self.mine.source}: by {when} {label} was full everywhere (every roadway, node "
                 f"and sump full to its roof, no free surface left) and water still flowed in faster than it left: "
                 f"{c['forced_m3']:,.0f} m3 more after that. Water cannot be pressed into rock that far; the model "
                 f"holds it only in the small elastic storage of full roadways (wave speed "
                 f"{self.settings.celerity:g} m/s), so the levels after that (up to "
-                f"{c['level_max_m']:,.1f} m; the highest roof is at {highest_roof(self.mine):,.1f} m) are not a "
-                f"forecast: a real inrush would slow or stop against that pressure. Give the mine its way out (an "
-                f"outlet or shaft_top node, or a pump out of the mine), or an inrush that stops")
+                f"{c['level_max_m']:,.1f} m; the highest roof is at {roof_m:,.1f} m) are not a "
+                f"forecast: a real inrush would slow or stop against that pressure. {fix}")
 
     def _state_tuple(self):
         return (self.V, self.eta, self.Q, self._Af, self._uf, self._mode, self._sgn, self._cf, self._df,

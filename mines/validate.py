@@ -233,8 +233,9 @@ def validate(mine: Mine) -> ValidationReport:
     return rep
 
 
-def _closed_parts(mine: Mine) -> list[list[str]]:
-    """The parts of the mine that water reaches and cannot leave, sorted node ids each.
+def _closed_parts(mine: Mine, reached_only: bool = True) -> list[list[str]]:
+    """The parts of the mine that water reaches and cannot leave, sorted node ids each
+    (with ``reached_only`` False, every part water cannot leave, reached or not).
 
     A part is what roadways join. Water leaves a part by an outlet or shaft top in it, by
     a pump out of the mine, or by a pump into a part it can leave; it reaches a part with
@@ -270,7 +271,7 @@ def _closed_parts(mine: Mine) -> list[list[str]]:
                 leaves[a] = changed = True
             if reached[a] and not reached[b]:
                 reached[b] = changed = True
-    closed = [c for c, r, lv in zip(parts, reached, leaves) if r and not lv]
+    closed = [c for c, r, lv in zip(parts, reached, leaves) if (r or not reached_only) and not lv]
     closed.sort(key=len, reverse=True)
     return closed
 

@@ -166,3 +166,29 @@ def test_a_full_mine_whose_outlet_takes_the_inflow_is_not_flagged():
     c = model.summary().extra["confined"]
     assert c is not None and c["forced_m3"] < 1e-9
     assert model.summary().extra["warnings"] == []
+
+
+def test_water_forced_into_a_full_closed_part_beside_an_open_mine_is_reported():
+    """A closed 1,200 m^3 heading (no roadway to the rest) beside a roadway that drains
+    to its outlet. The inrush fills the heading in 20 minutes; the rest of the mine stays
+    open, so the whole-mine check never fires, but the part's levels after that are the
+    pressure slot's (tens of km) and the summary must say so, naming the part."""
+    m = straight(length=100.0, width=4.0, height=3.0, n=0.03, inflow=1.0)
+    sec = CrossSection("rectangle", 4.0, 3.0)
+    m.nodes += [Node("P", 500.0, 0.0, 0.0), Node("OUT", 600.0, 0.0, -1.0, "outlet")]
+    m.roadways.append(Roadway("DRAIN", "P", "OUT", sec, manning_n=0.03))
+    model = FloodModel(m, Scenario(duration=2400, report_interval=60))
+    run_to(model, 1140.0, 60.0)
+    assert model.summary().extra["confined_parts"] == []
+    for t in range(1200, 2401, 60):
+        model.advance_to(float(t))
+    extra = model.summary().extra
+    assert extra["confined"] is None            # the drained part keeps a free surface
+    (c,) = extra["confined_parts"]
+    assert "A, B" in c["part"] and 1200.0 <= c["since_s"] <= 1260.0
+    # no outflow from the part: what was forced in is the inflow less what it held then
+    assert c["forced_m3"] == pytest.approx(2400.0 - c["storage_m3"], rel=1e-9)
+    (w,) = extra["warnings"]
+    assert "closed part of 2 nodes (A, B)" in w and "not a forecast" in w
+    # the part's highest roof, not the mine's: the heading's 3 m roof
+    assert "highest roof is at 3.0 m" in w
