@@ -8,11 +8,22 @@ after the forecast is flagged ``beyond_horizon``).
 
 The rule (thresholds default to the file's: D = 0.5 m, H = 0.6 m2/s)
 ------------------------------------------------------------------------
-* A node is **passable** at t when its depth h(t) < D.
-* A roadway e = (a, b) is **passable** at t when both end nodes are (h_a(t) < D and
-  h_b(t) < D), the depth of its deepest cell h_e(t) < D, and h_e(t)·|v_e(t)| < H (the
-  depth-velocity hazard, judged with the roadway's deepest depth and its velocity; a
-  forecast without roadway depths uses h_a·|v_e| and h_b·|v_e| instead).
+* A node is **passable** at t when its depth h(t) < D and h(t)·u(t) < H, u the speed of
+  its fastest roadway (the largest |v_e| over the roadways that meet there, at each report:
+  a walker crossing a junction wades through the stream that passes it, as the model's own
+  hazard says). Where the walk's thresholds are the forecast's, a node is also impassable
+  from the model's own first impassable time (found at every time step) to the next report:
+  the reports' linear interpolation alone crosses a threshold up to a report interval late.
+* A roadway e = (a, b) is **passable** at t when both end nodes are, the depth of its
+  deepest water h_e(t) < D, and h_e(t)·|v_e(t)| < H (the depth-velocity hazard, judged with
+  the roadway's deepest depth and its velocity; a forecast without roadway depths uses
+  h_a·|v_e| and h_b·|v_e| instead). **Shafts** (|dz| / L >= 0.7, floodnet's SHAFT_SLOPE)
+  are never walked; the nodes that shafts join to a shaft top are **shaft stations**, safe
+  places where the cage takes people out.
+* A **safe place** (kind outlet, shaft_top or refuge, a shaft station, or the nodes given
+  as targets) is safe from the start of its last passable interval, if that lasts to the
+  end of the forecast; one that the forecast leaves impassable at its end is not counted
+  (a refuge that floods is no refuge), and the answer says so.
 * A walker who enters roadway e at time s leaves it at s + L_e / walk_speed, and needs e
   passable throughout [s, s + L_e / walk_speed]. Roadway passability is judged at its ends
   (and its deepest cell) over the whole traversal interval: conservative, the walker must
@@ -46,7 +57,7 @@ The algorithm (exact for the piecewise-linear forecast)
    the passable set with every interval's end pulled in by tau = L / walk_speed.
 3. The set G(n) of times at which a walker standing at node n can still reach a safe
    node is computed exactly by backward propagation on interval sets:
-   G(safe) = [t_0, inf); G(a) = Wait_a( U_e  Enter_e ∩ (G(b) - tau_e) ), where Wait_a
+   G(safe) = [its safe time, inf); G(a) = Wait_a( U_e  Enter_e ∩ (G(b) - tau_e) ), where Wait_a
    extends each interval back to the start of the node's passable interval holding it.
    A worklist, latest times first, passes on only what is new at a node until no set
    grows (sets only grow; their ends are crossing times shifted by sums of walk times).
@@ -391,7 +402,8 @@ class Forecast:
 
     def __init__(self, times, node_id, node_kind, edge_nodes, edge_length, *, edge_id=None,
                  impassable_depth: float = 0.5, impassable_depth_velocity: float = 0.6,
-                 start_iso: str | None = None, source: str = "<memory>", reader_factory=None):
+                 start_iso: str | None = None, source: str = "<memory>", reader_factory=None,
+                 node_z=None, impassable_time=None):
         self.times = np.asarray(times, dtype=float)
         if self.times.ndim != 1 or self.times.size == 0:
             raise ValueError("Forecast.times must be a non-empty 1-D array (s)")
@@ -412,12 +424,23 @@ class Forecast:
         self.source = source
         self._reader_factory = reader_factory
         self._index = {s: i for i, s in enumerate(self.node_id)}
+        # node floors (m), for the shafts no one walks; None: every roadway is walkable
+        self.node_z = None if node_z is None else np.asarray(node_z, dtype=float).reshape(-1)
+        if self.node_z is not None and self.node_z.shape != (len(self.node_id),):
+            raise ValueError("Forecast.node_z needs one floor level per node")
+        # the model's first impassable time at each node (s, NaN never), found at every time
+        # step with the forecast's own thresholds: between two reports it is exact where the
+        # reports' linear interpolation comes late
+        self.impassable_time = None if impassable_time is None else \
+            np.asarray(impassable_time, dtype=float).reshape(-1)
+        if self.impassable_time is not None and self.impassable_time.shape != (len(self.node_id),):
+            raise ValueError("Forecast.impassable_time needs one time per node")
 
     @classmethod
     def from_arrays(cls, times, node_id, node_kind, edge_nodes, edge_length, node_depth, edge_velocity,
                     edge_depth=None, **kw) -> "Forecast":
         """From dense arrays: node_depth (K, N) m, edge_velocity (K, E) m/s, edge_depth (K, E) m
-        (the roadway's deepest cell) or None."""
+        (the roadway's deepest water) or None; ``node_z`` and ``impassable_time`` as keywords."""
         K = len(np.asarray(times))
         N = len(node_id)
         E = len(np.asarray(edge_nodes).reshape(-1, 2))
@@ -442,7 +465,39 @@ class Forecast:
             return cls(f.times, f.node_id, f.node_kind, f.edge_nodes, f.edge_length, edge_id=f.edge_id,
                        impassable_depth=f.impassable_depth, impassable_depth_velocity=f.impassable_depth_velocity,
                        start_iso=str(f.attrs.get("inrush_start") or "") or None, source=str(path),
-                       reader_factory=lambda: _FileReader(path))
+                       reader_factory=lambda: _FileReader(path), node_z=f.node_z,
+                       impassable_time=f.impassable_time)
+
+    def shafts(self) -> np.ndarray:
+        """Roadways no one walks (bool per roadway): shafts, as steep as floodnet's SHAFT_SLOPE
+        (|dz| / L >= 0.7, about 35 degrees) or steeper. Without node floors, none."""
+        from floodnet.network import SHAFT_SLOPE
+        if self.node_z is None or not len(self.edge_nodes):
+            return np.zeros(len(self.edge_nodes), dtype=bool)
+        dz = np.abs(self.node_z[self.edge_nodes[:, 1]] - self.node_z[self.edge_nodes[:, 0]])
+        return (self.edge_length > 0) & (dz >= SHAFT_SLOPE * self.edge_length)
+
+    def shaft_stations(self) -> list[int]:
+        """Nodes where the cage takes people out: the nodes, other than shaft tops, that shafts
+        alone join to a node of kind shaft_top."""
+        shaft = self.shafts()
+        adj: dict[int, list[int]] = {}
+        for j in np.nonzero(shaft)[0]:
+            a, b = (int(x) for x in self.edge_nodes[j])
+            adj.setdefault(a, []).append(b)
+            adj.setdefault(b, []).append(a)
+        out, seen = set(), set()
+        for top in (i for i, k in enumerate(self.node_kind) if k == "shaft_top" and i in adj):
+            stack = [top]
+            while stack:
+                n = stack.pop()
+                if n in seen:
+                    continue
+                seen.add(n)
+                if self.node_kind[n] != "shaft_top":
+                    out.add(n)
+                stack.extend(adj.get(n, []))
+        return sorted(out)
 
     def index(self, node: str) -> int:
         try:
@@ -513,6 +568,9 @@ class EscapeResult:
     impassable_depth_velocity: float = 0.6
     start_iso: str | None = None
     message: str = ""
+    notes: list[str] = field(default_factory=list)
+    last_deadline: float | None = None      # the end of the last window before ``now``
+    shaft_stations: list[str] = field(default_factory=list)   # targets where the cage takes people out
 
     def to_dict(self) -> dict:
         def num(x):
@@ -534,7 +592,8 @@ class EscapeResult:
             "beyond_horizon": self.beyond_horizon, "forecast_end_s": num(self.horizon),
             "impassable_depth_m": self.impassable_depth,
             "impassable_depth_velocity_m2_s": self.impassable_depth_velocity,
-            "inrush_start": self.start_iso, "message": self.message,
+            "inrush_start": self.start_iso, "message": self.message, "notes": self.notes,
+            "last_deadline_s": num(self.last_deadline), "shaft_stations": self.shaft_stations,
         }
 
 
@@ -561,9 +620,25 @@ class _Net:
             if b != a:
                 self.adj[b].append((j, a))
         self.tau = fc.edge_length / walk_speed
+        self.shaft = fc.shafts()
         self.has_edge_depth = reader.has("edge_depth")
-        self._node_sets = self._stream(["node_depth"], n, lambda blk: [("lin", blk[0], self.D, None)])
         a_idx, b_idx = fc.edge_nodes[:, 0], fc.edge_nodes[:, 1]
+
+        def node_speed(v):
+            """The fastest roadway at each node (m/s): its depth x that speed is the node's
+            hazard, as the model's (which takes its faces' speeds). Linear in time between
+            reports the max of the reports' values lies above the max of the roadways'
+            interpolated speeds (max is convex), so the hazard is never read low."""
+            u = np.zeros((v.shape[0], n))
+            av = np.abs(v)
+            np.maximum.at(u.T, a_idx, av.T)
+            np.maximum.at(u.T, b_idx, av.T)
+            return u
+
+        self._node_sets = self._stream(["node_depth", "edge_velocity"], n,
+                                       lambda blk: [("lin", blk[0], self.D, None),
+                                                    ("prod", blk[0], self.H, node_speed(blk[1]))])
+        self._apply_model_impassable(fc)
         if self.has_edge_depth:
             build = lambda blk: [("lin", blk[0], self.D, None), ("prod", blk[0], self.H, blk[1])]  # noqa: E731
             self._edge_conds = self._stream(["edge_depth", "edge_velocity"], len(a_idx), build)
@@ -607,6 +682,24 @@ class _Net:
             ev = np.empty(0, np.int64), np.empty(0), np.empty(0, np.int64)
         return _sets_from_events(self.t0, ncols, init, *ev)
 
+    def _apply_model_impassable(self, fc: Forecast):
+        """Where the forecast's thresholds are this walk's, a node is impassable from the
+        model's own first impassable time (found at every time step) to the next report:
+        the reports' linear interpolation crosses a threshold late by up to a report
+        interval (a node the model closes at 0:02:56 read closed at 0:04:59 from reports
+        every 10 min, and a walker was sent through it)."""
+        T = fc.impassable_time
+        if T is None or not (abs(self.D - fc.impassable_depth) <= 1e-12
+                             and abs(self.H - fc.impassable_depth_velocity) <= 1e-12):
+            return
+        t = fc.times
+        for i in np.nonzero(np.isfinite(T))[0]:
+            ti = float(T[i])
+            k = int(np.searchsorted(t, ti, side="right"))
+            t_next = float(t[k]) if k < len(t) else INF
+            cur = self._node_sets[i] if self._node_sets[i] is not None else self.always
+            self._node_sets[i] = _difference(cur, [(ti, t_next)])
+
     def node_ok(self, i: int) -> list:
         s = self._node_sets[i]
         return self.always if s is None else s
@@ -623,10 +716,20 @@ class _Net:
         return self._edge[j]
 
     def enter(self, j: int) -> list:
-        """Times s at which roadway j can be entered: passable over [s, s + tau_j]."""
+        """Times s at which roadway j can be entered: passable over [s, s + tau_j]; never for
+        a shaft (the cage at its station is the way out, ``Forecast.shaft_stations``)."""
         if j not in self._enter:
-            self._enter[j] = _shrink_end(self.edge_ok(j), float(self.tau[j]))
+            self._enter[j] = [] if self.shaft[j] else _shrink_end(self.edge_ok(j), float(self.tau[j]))
         return self._enter[j]
+
+    def safe_from(self, i: int) -> float | None:
+        """From when a walker at safe node i is safe: the start of its last passable
+        interval if that lasts to the end of the forecast; None if the forecast floods it
+        at its end (a refuge that floods is no refuge)."""
+        ok = self.node_ok(i)
+        if not ok or ok[-1][1] != INF:
+            return None
+        return max(ok[-1][0], self.t0)
 
     def explain(self, j: int, t_end: float) -> list[str]:
         """Which conditions of roadway j fail just after ``t_end`` (labels for the planner)."""
@@ -636,7 +739,8 @@ class _Net:
         eid = fc.edge_id[j]
         checks = []
         for i in (a, b):
-            checks.append((f"depth at node {fc.node_id[i]} reaches {self.D:g} m", self.node_ok(i)))
+            checks.append((f"water at node {fc.node_id[i]} reaches {self.D:g} m deep or {self.H:g} m2/s depth x "
+                           f"velocity", self.node_ok(i)))
         v = rd.column("edge_velocity", j)
         if self.has_edge_depth:
             he = rd.column("edge_depth", j)
@@ -664,7 +768,10 @@ class _Net:
         heap: list = []
         count = 0
         for tg in targets:
-            G[tg] = [(self.t0, INF)]
+            t_safe = self.safe_from(tg)
+            if t_safe is None:      # flooded at the end of the forecast: no refuge
+                continue
+            G[tg] = [(t_safe, INF)]
             pending[tg] = G[tg]
             heap.append((-INF, count, tg))
             count += 1
@@ -842,7 +949,7 @@ def latest_departure(forecast: Forecast, from_node: str, to_nodes=None, walk_spe
     if to_nodes:
         targets = {fc.index(n) for n in to_nodes}
     else:
-        targets = {i for i, k in enumerate(fc.node_kind) if k in SAFE_KINDS}
+        targets = {i for i, k in enumerate(fc.node_kind) if k in SAFE_KINDS} | set(fc.shaft_stations())
     tnames = sorted(fc.node_id[i] for i in targets)
     t_now = float(fc.times[0]) if now is None else float(now)
     horizon = float(fc.times[-1])
@@ -854,24 +961,39 @@ def latest_departure(forecast: Forecast, from_node: str, to_nodes=None, walk_spe
     reader = fc.reader()
     try:
         net = _Net(fc, float(walk_speed), D, H, reader)
-        return _solve(net, fc, origin, targets, t_now, horizon,
+        stations = set(fc.shaft_stations())
+        flooded = sorted(i for i in targets if net.safe_from(i) is None)
+        targets = targets - set(flooded)
+        base_notes = [f"{fc.node_id[i]} is not counted as a safe place: the forecast has it impassable at its "
+                      f"end ({fmt_time(horizon)})" for i in flooded]
+        return _solve(net, fc, origin, targets, t_now, horizon, base_notes,
                       dict(origin=fc.node_id[origin], targets=tnames, walk_speed=float(walk_speed), now=t_now,
-                           horizon=horizon, impassable_depth=D, impassable_depth_velocity=H, start_iso=fc.start_iso))
+                           horizon=horizon, impassable_depth=D, impassable_depth_velocity=H, start_iso=fc.start_iso,
+                           shaft_stations=sorted(fc.node_id[i] for i in stations & targets)))
     finally:
         reader.close()
 
 
-def _solve(net: _Net, fc: Forecast, origin: int, targets: set[int], t_now: float, horizon: float, base: dict):
+def _solve(net: _Net, fc: Forecast, origin: int, targets: set[int], t_now: float, horizon: float, notes: list,
+           base: dict):
+    base = dict(base, notes=list(notes))
+    if _find(net.node_ok(origin), t_now) < 0:
+        base["notes"].append(f"{fc.node_id[origin]} itself is impassable at {fmt_time(t_now)} (water at least "
+                             f"{net.D:g} m deep or {net.H:g} m2/s depth x velocity): the forecast has no walk out "
+                             f"of it then")
     if not targets:
         return EscapeResult(**base, feasible=False, deadline=None, windows=[], route=[], legs=[], arrival=None,
-                            destination=None, message="no safe node: the forecast has no outlet, shaft top or "
-                                                      "refuge, and no --to was given")
-    if origin in targets:
+                            destination=None, message="no safe node: the forecast has no outlet, shaft top, shaft "
+                                                      "station or refuge that stays passable, and no --to was given")
+    if origin in targets and net.safe_from(origin) <= t_now + TOL:
         return EscapeResult(**base, feasible=True, deadline=INF, windows=[(net.t0, INF)], route=[fc.node_id[origin]],
                             legs=[], arrival=t_now, destination=fc.node_id[origin],
-                            message=f"{fc.node_id[origin]} is itself a safe place")
+                            message=f"{fc.node_id[origin]} is itself a safe place, passable to the end of the forecast")
 
     G = net.reach_sets(targets)
+    past = [(lo, hi) for lo, hi in G.get(origin, []) if hi < t_now - TOL]
+    if past:
+        base["last_deadline"] = past[-1][1]
     windows = [(lo, hi) for lo, hi in G.get(origin, []) if hi >= t_now - TOL]
     k = _find(windows, t_now)
     reopens = None
@@ -923,19 +1045,21 @@ def _solve(net: _Net, fc: Forecast, origin: int, targets: set[int], t_now: float
 # ======================================================================================
 # Text
 # ======================================================================================
-def fmt_time(t: float | None, start_iso: str | None = None) -> str:
-    """``T+hh:mm:ss`` after the inrush start (and the clock time when the start is known)."""
+def fmt_time(t: float | None, start_iso: str | None = None, deadline: bool = False) -> str:
+    """``T+hh:mm:ss`` after the inrush start (and the clock time when the start is known),
+    to the nearest second; a ``deadline`` to the second before it (91.8 s is T+00:01:31:
+    leaving at 1:32 would be too late), the clock time the same second."""
     if t is None:
         return "-"
     if math.isinf(t):
         return "never (open at the end of the forecast)" if t > 0 else "-inf"
     sign = "-" if t < 0 else "+"
-    s = int(round(abs(t)))
+    s = int(math.floor(abs(t) + 1e-9)) if deadline and t >= 0 else int(round(abs(t)))
     text = f"T{sign}{s // 3600:02d}:{s % 3600 // 60:02d}:{s % 60:02d}"
     if start_iso and start_iso != "1970-01-01T00:00:00":
         from datetime import datetime, timedelta
         try:
-            clock = datetime.fromisoformat(start_iso) + timedelta(seconds=float(t))
+            clock = datetime.fromisoformat(start_iso) + timedelta(seconds=(s if t >= 0 else -s))
             text += f" ({clock.strftime('%Y-%m-%d %H:%M:%S')} UTC)"
         except ValueError:
             pass
@@ -943,13 +1067,16 @@ def fmt_time(t: float | None, start_iso: str | None = None) -> str:
 
 
 def _message(r: EscapeResult) -> str:
+    if not r.feasible and r.last_deadline is not None:
+        return (f"no route from {r.origin} to a safe place gets through when leaving at {fmt_time(r.now)} or later "
+                f"in the forecast: the last departure that got through was {fmt_time(r.last_deadline, deadline=True)}")
     if not r.feasible:
         return f"no route from {r.origin} to a safe place gets through at any departure time in the forecast"
     if r.deadline is None:
         return f"no route gets through when leaving at {fmt_time(r.now)}; the next window opens at {fmt_time(r.reopens)}"
     if math.isinf(r.deadline):
         return "a route stays open to the end of the forecast"
-    return f"leave {r.origin} by {fmt_time(r.deadline)}"
+    return f"leave {r.origin} by {fmt_time(r.deadline, deadline=True)}"
 
 
 def format_text(r: EscapeResult) -> str:
@@ -957,9 +1084,10 @@ def format_text(r: EscapeResult) -> str:
     st = r.start_iso
     lines = [f"Escape from {r.origin} (walking at {r.walk_speed:g} m/s; impassable at depth >= "
              f"{r.impassable_depth:g} m or depth x velocity >= {r.impassable_depth_velocity:g} m2/s)"]
+    notes = [f"Note: {n}" for n in r.notes]
     if not r.feasible:
         lines.append("NO ROUTE: " + r.message)
-        return "\n".join(lines)
+        return "\n".join(lines + notes)
     if r.deadline is None:
         lines.append(f"NO ROUTE when leaving at {fmt_time(r.now, st)}.")
         lines.append(f"Next departure window opens at {fmt_time(r.reopens, st)}.")
@@ -967,9 +1095,10 @@ def format_text(r: EscapeResult) -> str:
         lines.append("Departure deadline: none -- a route is still open at the end of the forecast "
                      f"({fmt_time(r.horizon, st)}).")
     else:
-        lines.append(f"Departure deadline: {fmt_time(r.deadline, st)}  (leave {r.origin} before this)")
+        lines.append(f"Departure deadline: {fmt_time(r.deadline, st, deadline=True)}  (leave {r.origin} before this)")
     if r.route:
-        lines.append(f"Route: {' -> '.join(r.route)}  (to {r.destination})")
+        cage = ", a shaft station: the cage takes people out" if r.destination in r.shaft_stations else ""
+        lines.append(f"Route: {' -> '.join(r.route)}  (to {r.destination}{cage})")
         lines.append(f"Arrival: {fmt_time(r.arrival, st)}" + ("  [after the end of the forecast: the last "
                                                              "forecast state is assumed to hold]"
                                                              if r.beyond_horizon else ""))
@@ -986,8 +1115,8 @@ def format_text(r: EscapeResult) -> str:
                      f"arriving {fmt_time(r.now_arrival, st)}")
         if r.now_direct_deadline is not None and r.now_direct_deadline != r.deadline:
             lines.append(f"  to walk it straight through without stopping, leave by "
-                         f"{fmt_time(r.now_direct_deadline, st)}")
+                         f"{fmt_time(r.now_direct_deadline, st, deadline=True)}")
     if len(r.windows) > 1:
         lines.append("Feasible departure windows: " + ", ".join(
             f"[{fmt_time(a)}, {fmt_time(b) if math.isfinite(b) else 'end'}]" for a, b in r.windows))
-    return "\n".join(lines)
+    return "\n".join(lines + notes)

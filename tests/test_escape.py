@@ -65,7 +65,7 @@ def test_deadline_of_a_closing_route_is_the_crossing_minus_the_walk(two_routes):
     assert r.route == ["O", "X", "R1"]
     assert r.arrival == pytest.approx(500.0, abs=EXACT)
     assert r.hazard_time == pytest.approx(500.0, abs=EXACT)
-    assert "depth at node X reaches 0.5 m" in r.hazard
+    assert "water at node X reaches 0.5 m deep" in r.hazard
 
 
 def test_no_route_once_the_only_route_has_closed(two_routes):
@@ -129,13 +129,16 @@ def test_flooding_ahead_with_a_dry_start_means_wait_there_and_a_direct_deadline(
 # Two refuges: O -- R1 (100 m) and O -- R2 (300 m).
 # ---------------------------------------------------------------------------------------
 def _two_refuges(r1_cross: float, r2_cross: float | None):
-    """R1 depth linear from 0 reaching 0.5 m at r1_cross; R2 likewise at r2_cross (None: dry)."""
+    """The roadway to R1 floods, its depth linear from 0 reaching 0.5 m at r1_cross; the one to
+    R2 likewise at r2_cross (None: dry). The refuges themselves stay dry: a refuge that floods
+    is no refuge (test_a_refuge_that_floods_is_not_a_safe_place)."""
     t = sorted({0.0, 2 * r1_cross, 2 * (r2_cross or r1_cross), 1e5})   # the kinks of min(t / 2c, 1)
-    nd = np.zeros((len(t), 3))
-    nd[:, 1] = np.minimum(np.array(t) / (2 * r1_cross), 1.0)
+    ed = np.zeros((len(t), 2))
+    ed[:, 0] = np.minimum(np.array(t) / (2 * r1_cross), 1.0)
     if r2_cross is not None:
-        nd[:, 2] = np.minimum(np.array(t) / (2 * r2_cross), 1.0)
-    return make(t, ["O", "R1", "R2"], ["junction", "refuge", "refuge"], [(0, 1), (0, 2)], [100.0, 300.0], nd)
+        ed[:, 1] = np.minimum(np.array(t) / (2 * r2_cross), 1.0)
+    return make(t, ["O", "R1", "R2"], ["junction", "refuge", "refuge"], [(0, 1), (0, 2)], [100.0, 300.0],
+                edge_depth=ed)
 
 
 def test_nearer_refuge_closes_farther_stays_open():
@@ -154,7 +157,7 @@ def test_deadline_is_set_by_the_refuge_that_stays_open_longest():
     r = latest_departure(fc, "O")
     assert r.deadline == pytest.approx(2000.0 - 300.0, abs=EXACT)
     assert r.route == ["O", "R2"] and r.destination == "R2"
-    assert "node R2" in r.hazard
+    assert "depth in roadway O-R2" in r.hazard
 
 
 # ---------------------------------------------------------------------------------------
@@ -162,15 +165,15 @@ def test_deadline_is_set_by_the_refuge_that_stays_open_longest():
 # ---------------------------------------------------------------------------------------
 @pytest.mark.parametrize("speed", [0.75, 1.0, 2.0])
 def test_deadline_scales_with_walk_speed(speed):
-    # R reaches 0.5 m at t = 1000 s; the one roadway is 600 m: deadline = 1000 - 600 / v.
-    fc = make([0.0, 2000.0], ["O", "R"], ["junction", "refuge"], [(0, 1)], [600.0], [[0, 0], [0, 1.0]])
+    # the one roadway, 600 m, reaches 0.5 m at t = 1000 s: deadline = 1000 - 600 / v.
+    fc = make([0.0, 2000.0], ["O", "R"], ["junction", "refuge"], [(0, 1)], [600.0], edge_depth=[[0.0], [1.0]])
     r = latest_departure(fc, "O", walk_speed=speed)
     assert r.deadline == pytest.approx(1000.0 - 600.0 / speed, abs=EXACT)
     assert r.arrival == pytest.approx(1000.0, abs=EXACT)
 
 
 def test_too_slow_a_walker_has_no_route():
-    fc = make([0.0, 2000.0], ["O", "R"], ["junction", "refuge"], [(0, 1)], [600.0], [[0, 0], [0, 1.0]])
+    fc = make([0.0, 2000.0], ["O", "R"], ["junction", "refuge"], [(0, 1)], [600.0], edge_depth=[[0.0], [1.0]])
     r = latest_departure(fc, "O", walk_speed=0.5)       # 1200 s of walking > 1000 s available
     assert not r.feasible
 
@@ -179,9 +182,7 @@ def test_depth_crossing_between_irregular_reports_is_exact():
     t = np.array([0.0, 137.5, 911.3, 2000.0])
     h = np.array([0.0, 0.12, 0.93, 0.93])
     t_cross = 137.5 + (0.5 - 0.12) / (0.93 - 0.12) * (911.3 - 137.5)   # by hand: linear interpolation
-    nd = np.zeros((4, 2))
-    nd[:, 1] = h
-    fc = make(t, ["O", "R"], ["junction", "refuge"], [(0, 1)], [250.0], nd)
+    fc = make(t, ["O", "R"], ["junction", "refuge"], [(0, 1)], [250.0], edge_depth=h[:, None])
     r = latest_departure(fc, "O")
     assert r.deadline == pytest.approx(t_cross - 250.0, abs=EXACT)
 
@@ -199,7 +200,7 @@ def test_depth_velocity_hazard_crossing_is_exact(sign):
 
 
 def test_thresholds_can_be_overridden():
-    fc = make([0.0, 2000.0], ["O", "R"], ["junction", "refuge"], [(0, 1)], [100.0], [[0, 0], [0, 1.0]])
+    fc = make([0.0, 2000.0], ["O", "R"], ["junction", "refuge"], [(0, 1)], [100.0], edge_depth=[[0.0], [1.0]])
     r = latest_departure(fc, "O", impassable_depth=0.3)     # crossing at 600 s instead of 1000 s
     assert r.deadline == pytest.approx(500.0, abs=EXACT)
 
@@ -317,7 +318,9 @@ def _random_case(seed):
     t = np.cumsum(rng.uniform(50, 150, K)) - 50
     nd = np.clip(rng.normal(0.3, 0.3, (K, n)), 0, None)
     ed = np.clip(rng.normal(0.3, 0.3, (K, len(edges))), 0, None)
-    ev = rng.normal(0, 1.5, (K, len(edges)))
+    # speeds such that the nodes' depth x speed (their fastest roadway's) closes some nodes
+    # some of the time, not all of them all the time
+    ev = rng.normal(0, 0.8, (K, len(edges)))
     kinds = ["junction"] * n
     kinds[n - 1] = "refuge"
     kinds[n - 2] = "outlet"
@@ -328,9 +331,24 @@ def _random_case(seed):
     return fc, t, nd, ed, ev, edges, lengths
 
 
+def _node_speed(ev, edges, n):
+    """At each report, a node's fastest roadway (|v|, m/s): the speed of its depth x speed."""
+    u = np.zeros((ev.shape[0], n))
+    for j, (a, b) in enumerate(edges):
+        u[:, a] = np.maximum(u[:, a], np.abs(ev[:, j]))
+        u[:, b] = np.maximum(u[:, b], np.abs(ev[:, j]))
+    return u
+
+
+def _node_ok_over(t, nd, ev, edges, i, lo, hi, margin=0.0):
+    u = _node_speed(ev, edges, nd.shape[1])
+    return (_max_over(t, nd[:, i], None, lo, hi) < 0.5 - margin
+            and _max_over(t, nd[:, i], u[:, i], lo, hi) < 0.6 - margin)
+
+
 def _edge_ok_over(t, nd, ed, ev, edges, j, lo, hi, margin=0.0):
     a, b = edges[j]
-    return (_max_over(t, nd[:, a], None, lo, hi) < 0.5 - margin and _max_over(t, nd[:, b], None, lo, hi) < 0.5 - margin
+    return (_node_ok_over(t, nd, ev, edges, a, lo, hi, margin) and _node_ok_over(t, nd, ev, edges, b, lo, hi, margin)
             and _max_over(t, ed[:, j], None, lo, hi) < 0.5 - margin
             and _max_over(t, ed[:, j], ev[:, j], lo, hi) < 0.6 - margin)
 
@@ -342,6 +360,7 @@ def test_random_networks_routes_are_valid_and_windows_complete(seed):
     eidx = {tuple(sorted(e)): j for j, e in enumerate(edges)}
     r = latest_departure(fc, "n0")
     net = esc._Net(fc, 1.0, 0.5, 0.6, fc.reader())
+    targets = {i for i in targets if net.safe_from(i) is not None}     # as latest_departure takes them
     G = net.reach_sets(targets)
     inside = 1e-4   # s: closed-interval ends are passable by the rule; check just inside them
     for tdep in np.linspace(t[0], t[-1], 60):
@@ -355,7 +374,8 @@ def test_random_networks_routes_are_valid_and_windows_complete(seed):
                     ok = False
                     break
                 s += lengths[j]
-            if ok:
+            # a safe place must stay passable from the arrival to the end of the forecast
+            if ok and _node_ok_over(t, nd, ev, edges, path[-1], s, t[-1], margin=1e-9):
                 assert in_window, (seed, tdep, path, r.windows)
                 break
         # soundness: the route the solver gives for this departure obeys the rule
@@ -367,8 +387,104 @@ def test_random_networks_routes_are_valid_and_windows_complete(seed):
                 assert t_arr == pytest.approx(prev_end, abs=EXACT)
                 assert s >= t_arr - EXACT and arr == pytest.approx(s + lengths[j], abs=EXACT)
                 if s - t_arr > 2 * inside:                                # waited at node a
-                    assert _max_over(t, nd[:, a], None, t_arr + inside, s - inside) < 0.5
+                    assert _node_ok_over(t, nd, ev, edges, a, t_arr + inside, s - inside)
                 if lengths[j] > 2 * inside:
                     assert _edge_ok_over(t, nd, ed, ev, edges, j, s + inside, arr - inside)
                 prev_end = arr
             assert found[0] in targets
+            assert _node_ok_over(t, nd, ev, edges, found[0], prev_end + inside, t[-1])
+
+
+# ---------------------------------------------------------------------------------------
+# Found by a review against the model's own answers (2026-12-22)
+# ---------------------------------------------------------------------------------------
+def test_a_junction_crossed_by_a_fast_stream_is_impassable_by_depth_times_speed():
+    # O -- B -- R1 (100 + 100 m), O -- Y -- R2 (300 + 300 m); a stream passes B along
+    # U -- B -- W at 4 m/s, 0.2 m deep at B: 0.8 m2/s >= 0.6, though 0.2 m < 0.5 m
+    t = [0.0, 5000.0]
+    ids = ["O", "B", "R1", "Y", "R2", "U", "W"]
+    kinds = ["junction", "junction", "refuge", "junction", "refuge", "junction", "junction"]
+    edges = [(0, 1), (1, 2), (0, 3), (3, 4), (5, 1), (1, 6)]
+    nd = np.zeros((2, 7))
+    nd[:, 1] = 0.2
+    ev = np.zeros((2, 6))
+    ev[:, 4] = ev[:, 5] = 4.0
+    fc = make(t, ids, kinds, edges, [100.0, 100.0, 300.0, 300.0, 50.0, 50.0], nd, ev)
+    r = latest_departure(fc, "O")
+    assert r.now_route == ["O", "Y", "R2"]
+    # at 2 m/s the stream is 0.4 m2/s: B is passable and the short way is taken
+    ev[:, 4] = ev[:, 5] = 2.0
+    fc = make(t, ids, kinds, edges, [100.0, 100.0, 300.0, 300.0, 50.0, 50.0], nd, ev)
+    assert latest_departure(fc, "O").now_route == ["O", "B", "R1"]
+
+
+def test_the_models_own_impassable_time_closes_a_node_the_reports_close_late():
+    # reports every 600 s; X's depth 0 at 0 s, 0.6 m at 600 s: interpolated, 0.5 m at
+    # 500 s; the model, stepping every few seconds, found 0.5 m at 300 s (a fast rise
+    # that then levelled off). The walk to R through X (100 + 100 m) must leave by 200 s.
+    t = [0.0, 600.0, 1200.0]
+    nd = np.zeros((3, 3))
+    nd[:, 1] = [0.0, 0.6, 0.6]
+    kw = dict(edge_id=["O-X", "X-R"])
+    base = Forecast.from_arrays(t, ["O", "X", "R"], ["junction", "junction", "refuge"], [(0, 1), (1, 2)],
+                                [100.0, 100.0], nd, np.zeros((3, 2)), np.zeros((3, 2)), **kw)
+    assert latest_departure(base, "O").deadline == pytest.approx(300.0, abs=EXACT)   # 500 - 200
+    exact = Forecast.from_arrays(t, ["O", "X", "R"], ["junction", "junction", "refuge"], [(0, 1), (1, 2)],
+                                 [100.0, 100.0], nd, np.zeros((3, 2)), np.zeros((3, 2)),
+                                 impassable_time=[np.nan, 300.0, np.nan], **kw)
+    assert latest_departure(exact, "O").deadline == pytest.approx(100.0, abs=EXACT)  # 300 - 200
+    # other thresholds than the forecast's: the model's time does not apply to them
+    r = latest_departure(exact, "O", impassable_depth=0.55)
+    assert r.deadline == pytest.approx(550.0 - 200.0, abs=EXACT)
+
+
+def test_no_one_walks_up_a_shaft_and_its_station_is_where_the_cage_takes_people_out():
+    # FACE -- 200 m level -- STATION (z 0) -- 100 m vertical shaft -- TOP (shaft_top, z 100)
+    t = [0.0, 3600.0]
+    ids, kinds = ["FACE", "STATION", "TOP"], ["junction", "junction", "shaft_top"]
+    fc = Forecast.from_arrays(t, ids, kinds, [(0, 1), (1, 2)], [200.0, 100.0], np.zeros((2, 3)),
+                              np.zeros((2, 2)), np.zeros((2, 2)), node_z=[0.0, 0.0, 100.0],
+                              edge_id=["LEVEL", "SHAFT"])
+    assert list(fc.shafts()) == [False, True] and fc.shaft_stations() == [1]
+    r = latest_departure(fc, "FACE")
+    assert r.route == ["FACE", "STATION"] and r.arrival == pytest.approx(200.0, abs=EXACT)
+    assert r.shaft_stations == ["STATION"] and "cage" in esc.format_text(r)
+    # asked for the shaft top itself, there is no walking route: the shaft is not walked
+    assert not latest_departure(fc, "FACE", ["TOP"]).feasible
+
+
+def test_a_refuge_that_floods_is_not_a_safe_place():
+    # R1 (100 m) floods from 700 s to 2 m; R2 (300 m) stays dry
+    t = [0.0, 600.0, 1200.0, 3600.0]
+    nd = np.zeros((4, 3))
+    nd[:, 1] = [0.0, 0.3, 1.0, 2.0]
+    fc = make(t, ["O", "R1", "R2"], ["junction", "refuge", "refuge"], [(0, 1), (0, 2)], [100.0, 300.0], nd)
+    r = latest_departure(fc, "O")
+    assert r.now_route == ["O", "R2"] and any("R1 is not counted as a safe place" in n for n in r.notes)
+    # standing in it, one must leave it, not be told it is safe
+    inside = latest_departure(fc, "R1")
+    assert inside.route[:2] == ["R1", "O"] and inside.destination == "R2"
+    assert inside.deadline == pytest.approx(600.0 + (0.5 - 0.3) / 0.7 * 600.0 - 100.0, abs=EXACT)
+
+
+def test_a_deadline_already_passed_is_reported_as_passed_not_as_never():
+    fc = make([0.0, 2000.0], ["O", "R"], ["junction", "refuge"], [(0, 1)], [600.0], edge_depth=[[0.0], [1.0]])
+    r = latest_departure(fc, "O", now=500.0)          # the deadline was 1000 - 600 = 400 s
+    assert not r.feasible and r.last_deadline == pytest.approx(400.0, abs=EXACT)
+    assert "the last departure that got through was T+00:06:40" in r.message
+
+
+def test_a_deadline_is_shown_to_the_second_before_it():
+    # 91.8 s rounded to T+00:01:32 would send the walker out too late
+    assert esc.fmt_time(91.8, deadline=True) == "T+00:01:31"
+    assert esc.fmt_time(91.8) == "T+00:01:32"
+    assert esc.fmt_time(92.0, deadline=True) == "T+00:01:32"
+
+
+def test_a_walker_standing_in_water_is_told_so():
+    nd = np.zeros((2, 2))
+    nd[:, 0] = 0.7
+    fc = make([0.0, 1000.0], ["O", "R"], ["junction", "refuge"], [(0, 1)], [100.0], nd)
+    r = latest_departure(fc, "O")
+    assert not r.feasible and any("O itself is impassable" in n for n in r.notes)
+    assert "O itself is impassable" in esc.format_text(r)

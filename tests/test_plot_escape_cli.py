@@ -82,7 +82,7 @@ def test_escape_text_names_route_deadline_and_hazard(line_nc):
     # X reaches 0.5 m at 500 s; X-R is left at 500 at the latest -> leave O by 300 s = T+00:05:00
     assert "Departure deadline: T+00:05:00 (2026-03-01 06:05:00 UTC)" in r.output
     assert "Route: O -> X -> R" in r.output
-    assert "depth at node X reaches 0.5 m" in r.output
+    assert "water at node X reaches 0.5 m deep" in r.output
 
 
 def test_escape_json_and_walk_speed(line_nc):
