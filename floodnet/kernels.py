@@ -1620,8 +1620,36 @@ def end_water_depth(v, f, net, eta, V, depth):
     if vkind[v] == FIXED:
         return max(net[4][v] - fz[f], 0.0)
     if V[v] > 0.0:
-        return max(eta[v] - fz[f], 0.0)
+        # and no deeper than the node's own depth: a stream running past the node holds
+        # its level above the face's invert by up to the half segment's fall; a pool that
+        # lies deeper over this face than at the node is deeper still in the cell beyond
+        return max(min(eta[v] - fz[f], depth[v]), 0.0)
     return 0.0
+
+
+@jit
+def cell_water_depth(i, f_up, net, eta, V, Q):
+    """The deepest water (m) in cell i of a roadway (its faces f_up and f_up + 1): a cell
+    holds its water at one level, which is the surface of water standing in it (then the
+    deepest water is that level over the cell's lowest floor) but not of a stream running
+    down its slope, whose depth is the cell's mean depth (its volume over its length): on
+    a 10 % incline with 12 m cells a stream 0.17 m deep holds the level of a pool 0.63 m
+    deep at the cell's low end. As in ``node_water_depth``, the two are weighted by how
+    much of the floor's fall towards the downhill neighbour the surface follows
+    (``stream_fraction``: 1 a stream, 0 water at rest). A full cell: its level over its
+    lowest floor (the piezometric head, over the roof)."""
+    (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
+    vz0 = net[0][1]
+    pool = eta[i] - vz0[i]
+    if V[i] >= net[6][i] * (1.0 - 1e-9):
+        return pool
+    y, s, z = _volume_surface(i, net, eta, V, Q, fshape[f_up], fw[f_up], fh[f_up], ftop[f_up])
+    # the downhill neighbour: through the face whose invert is the lower
+    f = f_up if fz[f_up] < fz[f_up + 1] else f_up + 1
+    nb = fL[f] if fR[f] == i else fR[f]
+    yb, sb, zb = _volume_surface(nb, net, eta, V, Q, fshape[f], fw[f], fh[f], ftop[f])
+    phi = stream_fraction(s - sb, z - zb)
+    return max(pool + phi * (min(y, pool) - pool), 0.0)
 
 
 @jit
@@ -1632,7 +1660,8 @@ def report_fields(net, eta, V, Af, mode, Q, r_crown, depth, level, edge_depth, e
 
     depth: water depth at each node (m, node_water_depth; a fixed-level outlet's level over
     its floor); level: its water surface (m), the piezometric level where surcharged;
-    edge_depth: the deepest water in each roadway (m), over its cells or at its ends
+    edge_depth: the deepest water in each roadway (m), over its cells (cell_water_depth: a
+    pool's over the cell's lowest floor, a stream's flow depth) or at its ends
     (end_water_depth);
     edge_filled: the fraction of each roadway's cells full to the roof (a roadway too short
     for a cell of its own: 1 when the water at both ends stands over its roof)."""
@@ -1660,8 +1689,8 @@ def report_fields(net, eta, V, Af, mode, Q, r_crown, depth, level, edge_depth, e
                 end_water_depth(r_to[rd], f0 + n, net, eta, V, depth))
         nfull = 0
         for i in range(c0, c0 + n):
-            if V[i] > 0.0 and eta[i] - vz0[i] > d:
-                d = eta[i] - vz0[i]
+            if V[i] > 0.0:
+                d = max(d, cell_water_depth(i, f0 + (i - c0), net, eta, V, Q))
             if V[i] >= vfull[i] * (1.0 - 1e-9):
                 nfull += 1
         edge_depth[rd] = d

@@ -72,3 +72,39 @@ def test_a_pool_at_a_roadways_low_end_reads_its_depth_and_its_dry_high_end_nothi
     # and water at rest stays where it is: the same reading after 10 s
     model.advance_to(10.0)
     assert float(model.snapshot().edge_depth[0]) == pytest.approx(depth, abs=1e-9)
+
+
+def manning_normal_depth(q, width, n, slope):
+    """Normal depth (m) of a rectangular channel, by bisection on Manning's equation."""
+    lo, hi = 1e-6, 10.0
+    for _ in range(200):
+        y = 0.5 * (lo + hi)
+        a, p = width * y, width + 2 * y
+        if a / n * (a / p) ** (2.0 / 3.0) * slope ** 0.5 < q:
+            lo = y
+        else:
+            hi = y
+    return 0.5 * (lo + hi)
+
+
+@pytest.mark.parametrize("slope, dx", [(0.10, 12.0), (0.10, 5.0), (0.02, 12.0)])
+def test_a_stream_down_an_incline_reads_its_flow_depth_not_the_level_of_a_pool(slope, dx):
+    # a cell holds its water at one level: on a 10 % incline with 12 m cells a stream
+    # 0.17 m deep holds the level of a pool 0.63 m deep at the cell's low end, which read
+    # as 0.65 m and closed the incline to walkers (over the 0.5 m impassable depth)
+    q, width, n = 3.0, 3.0, 0.015
+    m = Mine(name="incline")
+    xs = [0.0, 100.0, 200.0, 300.0]
+    m.nodes = [Node(f"N{k}", x, 0.0, -slope * x) for k, x in enumerate(xs)]
+    m.nodes[-1] = Node("N3", xs[-1], 0.0, -slope * xs[-1], "outlet", outlet="free")
+    m.roadways = [Roadway(f"R{k}", f"N{k}", f"N{k + 1}", CrossSection("rectangle", width, 3.0), manning_n=n)
+                  for k in range(3)]
+    m.inrushes = [mines.Inrush("N0", mines.Hydrograph("constant", rate=q))]
+    model = FloodModel(m, Scenario(duration=900.0, report_interval=900.0), Settings(dx=dx))
+    model.advance_to(900.0)
+    yn = manning_normal_depth(q, width, n, slope)
+    depth = np.asarray(model.snapshot().edge_depth)
+    # the middle roadway is in uniform flow; 3 %: the model's own normal depth at these
+    # cells (the node-depth tests hold it to 0.5 % on 1-5 % slopes) and the reading's
+    # weighting by the surface's fall, which is not quite the floor's at a cell's ends
+    assert depth[1] == pytest.approx(yn, rel=0.03), (depth, yn)
