@@ -1092,8 +1092,9 @@ def format_text(r: EscapeResult) -> str:
         lines.append(f"NO ROUTE when leaving at {fmt_time(r.now, st)}.")
         lines.append(f"Next departure window opens at {fmt_time(r.reopens, st)}.")
     elif math.isinf(r.deadline):
-        lines.append("Departure deadline: none -- a route is still open at the end of the forecast "
-                     f"({fmt_time(r.horizon, st)}).")
+        lines.append("Departure deadline: none within the forecast -- a route is still open at its end "
+                     f"({fmt_time(r.horizon, st)}); after that nothing is forecast: for a later deadline run a "
+                     f"longer forecast.")
     else:
         lines.append(f"Departure deadline: {fmt_time(r.deadline, st, deadline=True)}  (leave {r.origin} before this)")
     if r.route:
