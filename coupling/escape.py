@@ -83,6 +83,7 @@ Use from Python: ``latest_departure(Forecast.from_netcdf("out.nc"), "N12")`` or 
 from __future__ import annotations
 
 import heapq
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -462,9 +463,20 @@ class Forecast:
         from .writers.ncread import ForecastFile
 
         with ForecastFile(path) as f:
+            # the start as the forecast was given it (with its UTC offset, or the mine's clock),
+            # so that escape's clock times are the forecast summary's; the file's CF start is UTC
+            start = str(f.attrs.get("inrush_start") or "") or None
+            if start and not start.startswith("1970-01-01"):
+                start += "+00:00"       # the file's CF start is UTC (coupling.writers.cf_time_units)
+            try:
+                given = json.loads(str(f.attrs.get("scenario") or "{}")).get("start_time")
+            except (ValueError, AttributeError):
+                given = None
+            if given:
+                start = str(given)
             return cls(f.times, f.node_id, f.node_kind, f.edge_nodes, f.edge_length, edge_id=f.edge_id,
                        impassable_depth=f.impassable_depth, impassable_depth_velocity=f.impassable_depth_velocity,
-                       start_iso=str(f.attrs.get("inrush_start") or "") or None, source=str(path),
+                       start_iso=start, source=str(path),
                        reader_factory=lambda: _FileReader(path), node_z=f.node_z,
                        impassable_time=f.impassable_time)
 
@@ -1045,6 +1057,18 @@ def _solve(net: _Net, fc: Forecast, origin: int, targets: set[int], t_now: float
 # ======================================================================================
 # Text
 # ======================================================================================
+def clock_zone(clock) -> str:
+    """`` UTC``, `` UTC+02:00`` for a clock time with an offset; nothing for the mine's clock
+    (a start given without one)."""
+    off = clock.utcoffset()
+    if off is None:
+        return ""
+    if not off:
+        return " UTC"
+    z = clock.strftime("%z")
+    return f" UTC{z[:3]}:{z[3:]}"
+
+
 def fmt_time(t: float | None, start_iso: str | None = None, deadline: bool = False) -> str:
     """``T+hh:mm:ss`` after the inrush start (and the clock time when the start is known),
     to the nearest second; a ``deadline`` to the second before it (91.8 s is T+00:01:31:
@@ -1056,11 +1080,11 @@ def fmt_time(t: float | None, start_iso: str | None = None, deadline: bool = Fal
     sign = "-" if t < 0 else "+"
     s = int(math.floor(abs(t) + 1e-9)) if deadline and t >= 0 else int(round(abs(t)))
     text = f"T{sign}{s // 3600:02d}:{s % 3600 // 60:02d}:{s % 60:02d}"
-    if start_iso and start_iso != "1970-01-01T00:00:00":
+    if start_iso and not start_iso.startswith("1970-01-01T00:00:00"):
         from datetime import datetime, timedelta
         try:
             clock = datetime.fromisoformat(start_iso) + timedelta(seconds=(s if t >= 0 else -s))
-            text += f" ({clock.strftime('%Y-%m-%d %H:%M:%S')} UTC)"
+            text += f" ({clock.strftime('%Y-%m-%d %H:%M:%S')}{clock_zone(clock)})"
         except ValueError:
             pass
     return text

@@ -373,7 +373,9 @@ def format_summary(d: dict) -> str:
     shown = places[:KEY_PLACES_SHOWN]
     t0 = datetime.fromisoformat(sc["start_time"]) if has_clock else None
     multi_day = has_clock and t0.date() != (t0 + timedelta(seconds=sc["duration_s"])).date()
-    out.append("Key places, times after the inrush start (h:mm:ss)" + (" and clock times" if has_clock else "")
+    from .escape import clock_zone
+    zone = (clock_zone(t0).strip() or "the mine's clock") if has_clock else ""
+    out.append("Key places, times after the inrush start (h:mm:ss)" + (f" and clock times ({zone})" if has_clock else "")
                + f"; not reached = not within the {format_duration(sc['duration_s'])} forecast")
     w = max([len("place"), *(len(p["id"]) for p in shown)])
     kinds = [("inrush" if "inrush" in p["roles"] else p["kind"]).replace("_", " ") for p in shown]
