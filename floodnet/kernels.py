@@ -1303,12 +1303,20 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
         hd = d / imp_d
         hdv = d * node_speed(v, net, uf, Q, Af) / imp_dv
         hzv = max(hd, hdv)
-        if math.isnan(impassable[v]) and hzv >= 1.0:
-            impassable[v] = _hazard_crossing(t0, dt, haz_old[v], hzv)
         if math.isnan(t_depth[v]) and hd >= 1.0:
             t_depth[v] = _hazard_crossing(t0, dt, d_old[v] / imp_d, hd)
         if math.isnan(t_dv[v]) and hdv >= 1.0:
             t_dv[v] = _hazard_crossing(t0, dt, dv_old[v], hdv)
+        if math.isnan(impassable[v]) and hzv >= 1.0:
+            # whichever criterion crossed first, at its own crossing: interpolating the
+            # larger of the two (a convex function, above both over the step) put the
+            # time before either (146.045 s against the depth's 146.070 s)
+            if math.isnan(t_dv[v]):
+                impassable[v] = t_depth[v]
+            elif math.isnan(t_depth[v]):
+                impassable[v] = t_dv[v]
+            else:
+                impassable[v] = min(t_depth[v], t_dv[v])
         d_old[v] = d
         haz_old[v] = hzv
         dv_old[v] = hdv

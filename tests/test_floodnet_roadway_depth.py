@@ -108,3 +108,19 @@ def test_a_stream_down_an_incline_reads_its_flow_depth_not_the_level_of_a_pool(s
     # cells (the node-depth tests hold it to 0.5 % on 1-5 % slopes) and the reading's
     # weighting by the surface's fall, which is not quite the floor's at a cell's ends
     assert depth[1] == pytest.approx(yn, rel=0.03), (depth, yn)
+
+
+def test_a_node_is_impassable_when_the_first_of_its_two_criteria_is_met_not_before():
+    # the demo's inrush at 5 m3/s floods its headings by depth and runs fast down its
+    # inclines (depth x speed); the combined time was interpolated from the larger of the
+    # two criteria, which lies above both over a step, and came before either
+    # (DH1300W3_2: 146.045 s against the depth's 146.070 s)
+    mine = mines.load("demo")
+    inr = [mines.Inrush(mine.inrushes[0].node, mines.Hydrograph("constant", rate=5.0))]
+    model = FloodModel(mine, Scenario(duration=1800.0, report_interval=600.0, inrushes=inr), Settings())
+    model.advance_to(1800.0)
+    s = model.summary()
+    both = np.fmin(s.impassable_depth_time, s.impassable_depth_velocity_time)
+    assert np.isfinite(s.impassable_time).sum() > 10
+    # the same numbers, NaN where neither was met
+    np.testing.assert_array_equal(s.impassable_time, both)
