@@ -117,6 +117,11 @@ def detail(mine, node, duration, dx, scheme, backend, rate, frames, output, quie
         raise BadInput(f"--duration {duration}: {e}") from None
     if not seconds > 0:
         raise BadInput(f"--duration {duration}: must be longer than zero; give {ACCEPTED}")
+    from mines.validate import FLOW_LIMIT_M3S
+    if rate is not None and rate > FLOW_LIMIT_M3S:
+        # the same bound as the forecast's: 1e9 m3/s ran silently for minutes
+        raise BadInput(f"--rate {rate:g}: an inflow beyond {FLOW_LIMIT_M3S:g} m3/s is a unit slip; give the rate in "
+                       f"m3/s (1 m3/h = 1/3600 m3/s)")
     from mines.pieces import build_piece
     from .detail import run
     from .forecast_cmd import _load_mine

@@ -305,7 +305,8 @@ def check_plot_path(path: str, inputs=()) -> Path:
 @click.command("ensemble")
 @click.argument("mine", metavar="MINE")
 @click.option("--samples", type=int, default=100, show_default=True, help="Number of scenarios (>= 1).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the scenario sampling (reproducible).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the scenario sampling (reproducible), a whole number >= 0.")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Address of a running Dask scheduler (tcp://host:8786); default: a local cluster.")
 @click.option("--workers", type=int, default=None, metavar="N",
@@ -393,6 +394,13 @@ def ensemble(mine, samples, seed, scheduler, workers, connect_timeout, duration,
 
     # 3. the scenarios, and one model to check them against the mine and give the mesh
     drawn = E.sample_scenarios(spec, samples, seed, len(the_mine.pumps))
+    from mines.validate import FLOW_LIMIT_M3S
+    big = [k for k, s in enumerate(drawn) if not s.rate <= FLOW_LIMIT_M3S]
+    if big:
+        k = big[0]
+        raise BadInput(f"--rate {rate}: scenario {k} draws {drawn[k].rate:g} m3/s ({len(big)} of {len(drawn)} beyond "
+                       f"{FLOW_LIMIT_M3S:g} m3/s, the bound of 'mineflood forecast --rate': a unit slip, or a "
+                       f"distribution with too wide a tail); give the rate in m3/s")
     mesh = E.build_model(the_mine, drawn[0], setup).mesh()
 
     # 4. the run

@@ -165,7 +165,7 @@ def builtin_listing() -> str:
     for name in mines.builtin_names():
         m = mines.load(name)
         lines.append(f"  {name:<18}{len(m.roadways):>5} roadways  {m.description}")
-    lines.append(f"  {'synthetic:N[:SEED]':<18}{'N':>5} roadways  generated multi-level mine (N from 10 to 100000)")
+    lines.append(f"  {'synthetic:N[:SEED]':<18}{'N':>5} roadways  generated multi-level mine (N from 10 to 1000000)")
     return "\n".join(lines)
 
 

@@ -166,11 +166,19 @@ def _upstream_roadway(mine: Mine, node_id: str, candidates: dict) -> tuple[str |
         except (nx.NetworkXNoPath, nx.NodeNotFound):
             continue
         if len(path) > 1 and (best is None or d < best[0]):
-            best = (d, g[path[0]][path[1]]["roadway"], s)
+            best = (d, g[path[0]][path[1]]["roadway"], s, path[1])
     if best is None:
         return None, None
     rid = best[1]
     if rid not in candidates:      # the path leaves by a shaft: the water comes down it, from the roof
+        here, there = mine.nodes[idx[node_id]], mine.nodes[idx[best[3]]]
+        if there.z < here.z:
+            # water that comes up a shaft reaches this node only as the shaft fills to it,
+            # rising through the floor: no inflow the piece has (it drops water from the roof)
+            raise MineError(f"{mine.source}: at {node_id!r} the water of the inrush at {best[2]!r} arrives up the "
+                            f"shaft {rid!r} from {there.id!r}, {here.z - there.z:.0f} m below, as the shaft fills; "
+                            f"the detail piece brings water in along a roadway or down a shaft from the roof, not "
+                            f"up through the floor: pick a node the water reaches along a roadway or from above")
         return None, best[2]
     return rid, best[2]
 

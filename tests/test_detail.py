@@ -234,3 +234,10 @@ def test_the_smallest_inflow_a_piece_resolves_is_one_its_layout_accepts():
         detail.layout(dataclasses.replace(pc, inflow_m3s=q * (1 + 1e-9)), dx, schemes.get("stable"))
         with pytest.raises(MineError, match="fewer than 2 particles"):
             detail.layout(dataclasses.replace(pc, inflow_m3s=q * 0.98), dx, schemes.get("stable"))
+
+
+def test_water_that_comes_up_a_shaft_is_not_dropped_from_the_roof():
+    """The demo's L1_SHAFT (z 0) is reached up SHAFT_L from L2_SHAFT, 60 m below: the piece
+    had the water fall from its roof; it is refused, saying why and what to pick."""
+    with pytest.raises(mines.MineError, match=r"arrives up the shaft 'SHAFT_L'.*60 m below"):
+        build_piece(mines.load("demo"), "L1_SHAFT")

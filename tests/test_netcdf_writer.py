@@ -188,6 +188,38 @@ def test_crs_variable_with_code_and_utm_parameters(nc):
             assert "crs_wkt" not in crs.ncattrs()             # no WKT invented without pyproj
 
 
+@pytest.mark.parametrize("code, meridian, north0, inv_f", [
+    ("EPSG:25832", 9.0, 0.0, 298.257222101),          # ETRS89 / UTM 32N, the mine-format example
+    ("EPSG:26917", -81.0, 0.0, 298.257222101),        # NAD83 / UTM 17N
+    ("EPSG:28355", 147.0, 1e7, 298.257222101),        # GDA94 / MGA zone 55 (south)
+])
+def test_utm_codes_of_other_datums_have_their_grid_mapping(tmp_path, code, meridian, north0, inv_f):
+    """CF requires grid_mapping_name; EPSG:25832 wrote only the code (no pyproj here)."""
+    p = tmp_path / "u.nc"
+    write_tiny(p, crs=code)
+    with netCDF4.Dataset(p) as ds:
+        crs = ds["crs"]
+        assert crs.grid_mapping_name == "transverse_mercator" and ds["water_depth"].grid_mapping == "crs"
+        assert crs.longitude_of_central_meridian == meridian and crs.false_northing == north0
+        try:
+            import pyproj  # noqa: F401
+        except ImportError:
+            assert crs.inverse_flattening == inv_f
+
+
+def test_a_crs_known_only_by_its_code_is_kept_but_not_a_grid_mapping(tmp_path):
+    try:
+        import pyproj  # noqa: F401
+        pytest.skip("pyproj describes any code")
+    except ImportError:
+        pass
+    p = tmp_path / "k.nc"
+    write_tiny(p, crs="EPSG:31467")       # DHDN / Gauss-Kruger zone 3: no parameters without pyproj
+    with netCDF4.Dataset(p) as ds:
+        assert ds["crs"].epsg_code == "EPSG:31467"
+        assert "grid_mapping" not in ds["water_depth"].ncattrs()
+
+
 def test_no_crs_variable_without_crs(tmp_path):
     p = tmp_path / "n.nc"
     write_tiny(p)

@@ -109,20 +109,39 @@ def _cache_for(chunks: tuple[int, int], n: int, itemsize: int) -> tuple[int, int
     return size, slots
 
 
-def _utm_grid_mapping(code: str) -> dict | None:
-    """CF grid-mapping attributes for a WGS 84 / UTM code (EPSG:326zz north, 327zz south).
+#: UTM families by EPSG code range: (first, last, datum name, zone of the first code,
+#: south, inverse flattening: WGS 84's, or GRS 80's for the datums fixed to a plate)
+_UTM_FAMILIES = (
+    (32601, 32660, "WGS 84", 1, False, 298.257223563),
+    (32701, 32760, "WGS 84", 1, True, 298.257223563),
+    (25828, 25838, "ETRS89", 28, False, 298.257222101),      # Europe
+    (26901, 26923, "NAD83", 1, False, 298.257222101),        # North America
+    (28348, 28358, "GDA94 / MGA", 48, True, 298.257222101),  # Australia
+    (7846, 7859, "GDA2020 / MGA", 46, True, 298.257222101),
+)
 
-    Written without pyproj: UTM is fully described by its zone and hemisphere.
+
+def _utm_grid_mapping(code: str) -> dict | None:
+    """CF grid-mapping attributes for a UTM code of WGS 84 (EPSG:326zz north, 327zz south),
+    ETRS89 (258zz), NAD83 (269zz), GDA94 / GDA2020 MGA (283zz, 78zz).
+
+    Written without pyproj: UTM is fully described by its zone, hemisphere and ellipsoid
+    (these datums differ by under a metre or so, which a mine grid does not resolve).
     """
     try:
         auth, num = code.split(":")
         num = int(num)
     except ValueError:
         return None
-    if auth.upper() != "EPSG" or not (32601 <= num <= 32660 or 32701 <= num <= 32760):
+    if auth.upper() != "EPSG":
         return None
-    zone = num % 100
-    south = num >= 32701
+    for first, last, datum, zone0, south, inv_f in _UTM_FAMILIES:
+        if first <= num <= last:
+            zone = zone0 + num - first
+            break
+    else:
+        return None
+    name = f"{datum} zone {zone}" if "MGA" in datum else f"{datum} / UTM zone {zone}{'S' if south else 'N'}"
     return {
         "grid_mapping_name": "transverse_mercator",
         "longitude_of_central_meridian": float(-183 + 6 * zone),
@@ -131,9 +150,9 @@ def _utm_grid_mapping(code: str) -> dict | None:
         "false_easting": 500000.0,
         "false_northing": 10000000.0 if south else 0.0,
         "semi_major_axis": 6378137.0,
-        "inverse_flattening": 298.257223563,
+        "inverse_flattening": inv_f,
         "longitude_of_prime_meridian": 0.0,
-        "projected_crs_name": f"WGS 84 / UTM zone {zone}{'S' if south else 'N'}",
+        "projected_crs_name": name,
     }
 
 
@@ -196,9 +215,12 @@ def write_mesh(ds, mesh) -> str | None:
     ds.createDimension(TWO, 2)
     crs_name = None
     if mesh.crs:
-        crs_name = "crs"
-        v = ds.createVariable(crs_name, "i4")
-        v.setncatts(crs_attributes(str(mesh.crs)))
+        v = ds.createVariable("crs", "i4")
+        attrs = crs_attributes(str(mesh.crs))
+        v.setncatts(attrs)
+        # CF: a grid mapping needs its grid_mapping_name; a code known only by number (no
+        # pyproj, not a UTM family above) is kept in the crs variable, but not pointed to
+        crs_name = "crs" if "grid_mapping_name" in attrs else None
 
     topo = ds.createVariable(MESH, "i4")
     topo.setncatts({
