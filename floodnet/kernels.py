@@ -388,9 +388,13 @@ def _face_geometry(f, net, eta, Q, ymean, limiter):
                 return 0, 0.0, 0.0, 0.0, 0.0, 0.0
             qw = WEIR_C * shaft_crest(shp, w, h, top) * math.sqrt(G) * Hc ** 1.5
             return 3, sgn, A, Rh, 1.5 * qw / Hc, sgn * qw
-        if vkind[dn] != FREE and fdrop[f] and eta[dn] < zf:
+        if vkind[dn] != FREE and fdrop[f] and eta[dn] < zf - min(H, fdx[f]):
             # water pours over the rim of the shaft's cross-section (perimeter as crest);
-            # the head is that of the water standing in the segment, never a pressure head
+            # the head is that of the water standing in the segment, never a pressure head.
+            # Only with a gap below the rim wider than that head: water standing just under
+            # the rim (a shaft filling from below, its level a little under the face) drowns
+            # the overfall and the column is continuous (mode 1); an overfall there poured
+            # the water above back down and the two switched step by step into surges of km
             H = min(H, fdx[f])
             qw = WEIR_C * shaft_crest(shp, w, h, top) * math.sqrt(G) * H ** 1.5
             return 2, sgn, A, Rh, 0.0, sgn * qw
@@ -594,6 +598,16 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             else:
                 uf[f] = qx / A if A > 0.0 else 0.0
                 cf[f] = qx
+                if m == 0 and fkind[f] == FACE_SHAFT:
+                    # water rising in a shaft to a face it has not yet reached: the face
+                    # opens only once the level is over it, so a step that filled the
+                    # volume below past its top ran on into the volume's pressure slot
+                    # (a 4 m shaft at 1 m^3/s: 922 m of head for a step, then surges of
+                    # kilometres). The step ends when the water stands 1 cm over the face.
+                    dtf = _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj, r_cell0, r_face0)
+                    if dtf < dt:
+                        dt = dtf
+                        lim = f
                 if m == 2:
                     # explicit overfall: at most half the upstream water per step
                     up = fL[f] if sg > 0.0 else fR[f]
@@ -1610,6 +1624,44 @@ def any_open_volume(net, eta, V, is_unknown, slot_area):
 
 
 @jit
+def _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj, r_cell0, r_face0):
+    """The longest step (s) after which the water rising below shaft face f stands no more
+    than 1 cm over it (infinite when nothing fills towards it; at least 1e-3 s): the room
+    left below the face plus 1 cm of the volume's slot, over what flows in (its other
+    faces' last flows and, at a node, its inrush's rate now)."""
+    (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
+    vkind = net[0][0]
+    vz0 = net[0][1]
+    lo = fL[f] if vz0[fL[f]] < vz0[fR[f]] else fR[f]
+    hi = fR[f] if lo == fL[f] else fL[f]
+    if vkind[lo] >= FIXED or not V[lo] > 0.0:
+        return math.inf
+    # the level at which the face opens: over its invert, or over the collar where the
+    # shaft's top is a free outfall (its weir's crest, _face_geometry)
+    crest = max(fz[f], net[5][hi]) if vkind[hi] == FREE else fz[f]
+    room = _vol(lo, crest + 0.01, net)[0] - V[lo]
+    if not room > 0.0:
+        return math.inf
+    q_in = 0.0
+    if lo < n_nodes:
+        for k in range(node_ptr[lo], node_ptr[lo + 1]):
+            g = node_adj[k]
+            q_in += Q[g] if fR[g] == lo else -Q[g]
+        (s_node, s_kind, s_rate, s_ramp, s_tau, s_stop, s_t0, s_t1, s_tt, s_qq) = src
+        for k in range(len(s_node)):
+            if s_node[k] == lo:
+                q_in += hydrograph_volume(s_kind[k], s_rate[k], s_ramp[k], s_tau[k], s_stop[k],
+                                          s_tt[s_t0[k]:s_t1[k]], s_qq[s_t0[k]:s_t1[k]], t, t + 1.0)
+    else:
+        for g in (f - 1, f + 1):
+            if g >= 0 and g < len(fL) and (fL[g] == lo or fR[g] == lo):
+                q_in += Q[g] if fR[g] == lo else -Q[g]
+    if not q_in > 0.0:
+        return math.inf
+    return max(room / q_in, 1e-3)
+
+
+@jit
 def end_water_depth(v, f, net, eta, V, depth):
     """Depth (m) of the water that node v stands over the invert of face f, a roadway's
     end face. A node holds the half segments of its roadways, so the end face lies half a
@@ -1674,7 +1726,6 @@ def report_fields(net, eta, V, Af, mode, Q, r_crown, depth, level, edge_depth, e
     edge_filled: the fraction of each roadway's cells full to the roof (a roadway too short
     for a cell of its own: 1 when the water at both ends stands over its roof)."""
     vkind = net[0][0]
-    vz0 = net[0][1]
     fz = net[1][2]
     (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
     bc = net[4]

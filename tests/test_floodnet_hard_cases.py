@@ -81,6 +81,45 @@ def test_water_rising_up_a_shaft_into_the_dry_junction_of_the_level_above():
     assert fm.outflow_volume > 0.0
 
 
+@pytest.mark.parametrize("q, dx", [(1.0, 12.0), (5.0, 12.0), (1.0, 5.0), (0.2, 25.0)])
+def test_a_shaft_filling_from_below_rises_at_q_over_its_area_and_spills_over_its_collar(q, dx):
+    """Q into the foot of a dry 53 m, 4 m circular shaft whose collar is a shaft top. A
+    shaft face opened only once the level stood over it, so each step that filled the
+    volume below past its top ran on into its pressure slot: 922 m of head at the first
+    cell top, then surges of 1-95 km, and the collar's weir, linearised about those heads,
+    drew 40,000 m^3 in from the surface over 700 s of a 700 m^3 inrush, with the balance
+    still closing (it counts what crossed the boundary). Now a step ends when the rising
+    water stands 1 cm over the face it rises to (kernels._shaft_fill_dt)."""
+    m = Mine("shaft", source="<test shaft>")
+    m.nodes += [Node("TOP", 0.0, 0.0, 53.0, "shaft_top"), Node("A", 0.0, 0.0, 0.0)]
+    m.roadways += [Roadway("SH", "A", "TOP", CrossSection("circle", 4.0, 4.0), manning_n=0.02)]
+    m.inrushes.append(Inrush("A", Hydrograph("constant", rate=q)))
+    area = math.pi * 4.0
+    t_half = 0.5 * 53.0 * area / q          # the level halfway up the shaft
+    fm = FloodModel(m, Scenario(duration=2 * t_half, report_interval=t_half / 20), Settings(dx=dx))
+    peak = 0.0
+    for t in np.linspace(t_half / 20, 2 * t_half, 40):
+        fm.advance_to(float(t))
+        peak = max(peak, float(fm.node_level()[1]))
+        if t <= t_half + 1e-9:
+            # still water rising: its volume over the shaft's area, less what the full
+            # cells below store in their pressure slot under the head above them
+            # (g H / a^2 = 5e-4 of their volume at 53 m and a = 1000 m/s)
+            assert fm.node_level()[1] == pytest.approx(q * t / area, rel=1e-3)
+            assert fm.outflow_volume == 0.0
+    # nothing comes in from the surface: the inflow is the inrush's, and the rest is stored
+    assert fm.inflow_volume == pytest.approx(2 * t_half * q, rel=1e-12)
+    assert abs(fm.mass_balance_error()) <= 1e-10 * fm.inflow_volume
+    # the level never stood more than a weir's head over the 53 m collar (5 m: a weir of
+    # the shaft's 12.6 m rim passes 5 m^3/s at ~0.3 m)
+    assert peak <= 53.0 + 5.0, peak
+    # the water spills over the collar before the shaft is full by the top node's half
+    # segment, which the free outfall does not store: no more than that volume out early
+    half_segment = area * (53.0 - fm.net.fz[-1])
+    assert fm.outflow_volume <= half_segment + 1e-6
+    assert fm.outflow_volume > 0.0
+
+
 @pytest.mark.parametrize("report_s", [2.0, 600.0])
 def test_a_dry_inrush_node_does_not_store_water_behind_its_shut_roadways(report_s):
     """The demo's 2 m^3/s inrush into its dry heading face. A roadway opens at the start of
