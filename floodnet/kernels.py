@@ -1541,7 +1541,9 @@ def node_water_depth(v, net, eta, V, Af, mode, Q):
     level over its invert) counts as an arriving stream only where this node's water
     ponds below its floor.
     Shafts and roadways that end over a step (``fdrop``) count for neither: what falls
-    down them lands in the node's pool.
+    down them lands in the node's pool. A node whose water leaves that way is a brink: a
+    stream arriving there counts with the critical depth of its flow, or its own depth
+    where that is less.
     At a free outfall, the control depth of the outflow."""
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
     node_ptr, node_adj = net[3]
@@ -1551,6 +1553,12 @@ def node_water_depth(v, net, eta, V, Af, mode, Q):
         return free_outfall_depth(v, net, Q)
     pool = max(eta[v] - z, 0.0)
     d = pool
+    # a node whose water leaves down a shaft or over a step is a brink
+    brink = False
+    for k in range(node_ptr[v], node_ptr[v + 1]):
+        f = node_adj[k]
+        if fdrop[f] and mode[f] != 0 and (Q[f] > 0.0 if fL[f] == v else Q[f] < 0.0):
+            brink = True
     for k in range(node_ptr[v], node_ptr[v + 1]):
         f = node_adj[k]
         if mode[f] == 0 or not Af[f] > 0.0 or fdrop[f]:
@@ -1560,6 +1568,15 @@ def node_water_depth(v, net, eta, V, Af, mode, Q):
         forward = fL[f] == v
         leaving = Q[f] > 0.0 if forward else Q[f] < 0.0
         D = fR[f] if forward else fL[f]
+        if not leaving and brink and D >= len(net[5]):
+            # a stream arriving at a brink passes it at the critical depth of its flow, or
+            # at its own depth if that is less (supercritical): the face's depth, drawn down
+            # towards the fall, read 0.04-0.07 m for a 1 m3/s stream 0.21 m deep pouring
+            # into a shaft, under the 5 cm arrival depth at 12-20 m cells (a free outlet
+            # at the same place reads its critical depth, 0.185 m)
+            yc = critical_depth(fshape[f], fw[f], fh[f], ftop[f], abs(Q[f]))
+            yD = _volume_surface(D, net, eta, V, Q, fshape[f], fw[f], fh[f], ftop[f])[0]
+            d = max(d, min(yc, yD))
         if not leaving:
             # a face between two nodes (a roadway too short for a cell of its own) carries
             # the far node's level over its invert, not a stream here: it stands in only

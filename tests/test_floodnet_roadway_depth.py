@@ -124,3 +124,26 @@ def test_a_node_is_impassable_when_the_first_of_its_two_criteria_is_met_not_befo
     assert np.isfinite(s.impassable_time).sum() > 10
     # the same numbers, NaN where neither was met
     np.testing.assert_array_equal(s.impassable_time, both)
+
+
+@pytest.mark.parametrize("dx", [20.0, 12.0, 5.0])
+def test_a_stream_pouring_into_a_shaft_is_seen_at_the_shaft_station(dx):
+    # 1 m^3/s along a 200 m drift (4 m wide, 0.5 %, normal depth 0.21 m, critical 0.185 m)
+    # into the top of a dry 50 m shaft: the station at the brink read 0.04-0.05 m at 12-20 m
+    # cells, under the 5 cm arrival depth, so water pouring through it 'never reached' it
+    m = Mine(name="brink")
+    m.nodes = [Node("IN", -200.0, 0.0, 51.0), Node("S1", 0.0, 0.0, 50.0), Node("BOT", 0.0, 0.0, 0.0),
+               Node("END", 200.0, 0.0, 0.0)]
+    m.roadways = [Roadway("R1", "IN", "S1", CrossSection("rectangle", 4.0, 3.0), manning_n=0.02),
+                  Roadway("SH", "S1", "BOT", CrossSection("circle", 4.0, 4.0), manning_n=0.02),
+                  Roadway("R2", "BOT", "END", CrossSection("rectangle", 4.0, 3.0), manning_n=0.02)]
+    m.inrushes = [mines.Inrush("IN", mines.Hydrograph("constant", rate=1.0))]
+    model = FloodModel(m, Scenario(duration=600.0, report_interval=60.0), Settings(dx=dx))
+    res = model.run()
+    s1 = m.node_index()["S1"]
+    depth = float(model.node_depth()[s1])
+    # between the brink's ~0.7 y_c (0.13 m) and y_c; 0.08 m: the last cell's mean depth,
+    # drawn down towards the fall, which the reading may not exceed (a supercritical
+    # stream passes the brink at its own depth)
+    assert 0.08 <= depth <= 0.185 + 1e-6, depth
+    assert np.isfinite(res.summary.arrival_time[s1])
