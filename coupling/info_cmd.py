@@ -160,12 +160,24 @@ def format_summary(s: dict) -> str:
     return "\n".join(out)
 
 
-def builtin_listing() -> str:
-    lines = ["built-in mines:"]
+SYNTHETIC_RANGE = (10, 1_000_000)
+
+
+def builtin_mines() -> list[dict]:
+    """The built-in mines: name, roadway count and description each."""
+    out = []
     for name in mines.builtin_names():
         m = mines.load(name)
-        lines.append(f"  {name:<18}{len(m.roadways):>5} roadways  {m.description}")
-    lines.append(f"  {'synthetic:N[:SEED]':<18}{'N':>5} roadways  generated multi-level mine (N from 10 to 1000000)")
+        out.append({"name": name, "roadways": len(m.roadways), "description": m.description})
+    return out
+
+
+def builtin_listing() -> str:
+    lines = ["built-in mines:"]
+    for b in builtin_mines():
+        lines.append(f"  {b['name']:<18}{b['roadways']:>5} roadways  {b['description']}")
+    lines.append(f"  {'synthetic:N[:SEED]':<18}{'N':>5} roadways  generated multi-level mine (N from "
+                 f"{SYNTHETIC_RANGE[0]} to {SYNTHETIC_RANGE[1]})")
     return "\n".join(lines)
 
 
@@ -198,7 +210,12 @@ def info(mine: str | None, as_json: bool, list_builtin: bool) -> None:
     and the exit status is 2.
     """
     if list_builtin:
-        click.echo(builtin_listing())
+        if as_json:
+            click.echo(json.dumps({"builtin": builtin_mines(),
+                                   "synthetic": {"spec": "synthetic:N[:SEED]", "roadways_min": SYNTHETIC_RANGE[0],
+                                                 "roadways_max": SYNTHETIC_RANGE[1]}}))
+        else:
+            click.echo(builtin_listing())
         return
     if mine is None:
         raise click.UsageError("give a MINE (a .toml or .inp file, a built-in name or synthetic:N[:SEED]), "

@@ -201,6 +201,15 @@ def test_list_and_version():
     assert r.exit_code == 0 and "info" in r.stdout
 
 
+def test_list_as_json_is_json():
+    """``info --list --json`` printed the text listing."""
+    r = run("info", "--list", "--json")
+    assert r.exit_code == 0
+    doc = json.loads(r.stdout)
+    assert [b["name"] for b in doc["builtin"]] == list(mines.builtin_names())
+    assert doc["synthetic"]["roadways_max"] == 1_000_000
+
+
 def test_as_a_subprocess(tmp_path):
     """``python -m coupling.cli`` is the same command: exit 0 with the summary, 2 with the problem on stderr."""
     ok = subprocess.run([sys.executable, "-m", "coupling.cli", "info", "scene_dip", "--json"], cwd=REPO,

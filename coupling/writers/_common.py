@@ -32,7 +32,8 @@ def check_output_path(path: str | os.PathLike, *, kind: str = "file", inputs=())
     """
     p = Path(os.fspath(path)).expanduser()
     if str(p) == "" or p.name in ("", ".", ".."):
-        raise OutputPathError(f"{path!s}: not a usable output {kind} name; give a name such as out.nc")
+        raise OutputPathError(f"{path!s}: not a usable output {kind} name; give a name such as "
+                              f"{'out.nc' if kind == 'file' else 'out_folder'}")
     p = p.absolute()
     parent = p.parent
     if not parent.exists():
@@ -58,7 +59,8 @@ def check_output_path(path: str | os.PathLike, *, kind: str = "file", inputs=())
     # something to "remove"
     refuse_inputs(p, inputs)
     if kind == "file" and p.is_dir():
-        raise OutputPathError(f"{p}: is a directory; give a file name such as {p / 'forecast.nc'}")
+        raise OutputPathError(f"{p}: is a directory; give a file name such as "
+                              f"{p.parent / (p.stem + '_1' + (p.suffix or '.nc'))}")
     if kind == "dir" and p.exists() and not p.is_dir():
         raise OutputPathError(f"{p}: exists and is not a directory; remove it or choose another name")
     return p
