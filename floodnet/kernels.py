@@ -604,10 +604,10 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
                     # volume below past its top ran on into the volume's pressure slot
                     # (a 4 m shaft at 1 m^3/s: 922 m of head for a step, then surges of
                     # kilometres). The step ends when the water stands 1 cm over the face.
-                    dtf = _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj, r_cell0, r_face0)
+                    dtf = _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj)
                     if dtf < dt:
                         dt = dtf
-                        lim = f
+                        lim = fL[f]
                 if m == 2:
                     # explicit overfall: at most half the upstream water per step
                     up = fL[f] if sg > 0.0 else fR[f]
@@ -1294,7 +1294,7 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
     node_z = net[5]
     (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
     (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src, node_uin) = st
-    (d_old, haz_old, arrival, impassable, maxdepth, filled, maxq, vfull, t_depth, t_dv, dv_old) = hz
+    (d_old, arrival, impassable, maxdepth, filled, maxq, vfull, t_depth, t_dv, dv_old) = hz
     arr_d = thr[0]
     imp_d = thr[1]
     imp_dv = thr[2]
@@ -1316,12 +1316,11 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
         # the two hazards separately (depth alone, depth x speed alone), and whichever first
         hd = d / imp_d
         hdv = d * node_speed(v, net, uf, Q, Af) / imp_dv
-        hzv = max(hd, hdv)
         if math.isnan(t_depth[v]) and hd >= 1.0:
             t_depth[v] = _hazard_crossing(t0, dt, d_old[v] / imp_d, hd)
         if math.isnan(t_dv[v]) and hdv >= 1.0:
             t_dv[v] = _hazard_crossing(t0, dt, dv_old[v], hdv)
-        if math.isnan(impassable[v]) and hzv >= 1.0:
+        if math.isnan(impassable[v]):
             # whichever criterion crossed first, at its own crossing: interpolating the
             # larger of the two (a convex function, above both over the step) put the
             # time before either (146.045 s against the depth's 146.070 s)
@@ -1332,7 +1331,6 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
             else:
                 impassable[v] = min(t_depth[v], t_dv[v])
         d_old[v] = d
-        haz_old[v] = hzv
         dv_old[v] = hdv
     for rd in range(len(r_cell0)):
         if not r_active[rd]:
@@ -1641,7 +1639,7 @@ def any_open_volume(net, eta, V, is_unknown, slot_area):
 
 
 @jit
-def _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj, r_cell0, r_face0):
+def _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj):
     """The longest step (s) after which the water rising below shaft face f stands no more
     than 1 cm over it (infinite when nothing fills towards it; at least 1e-3 s): the room
     left below the face plus 1 cm of the volume's slot, over what flows in (its other

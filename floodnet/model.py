@@ -220,7 +220,7 @@ class FloodModel:
                               st.newton_tol, st.dt_min, float(LIMITERS.index(st.limiter))])
         self._acc = np.zeros(9)  # Kahan sums (inflow, outflow, clipped); Newton and CG iterations; cold restarts
         self._thr = np.array([sc.arrival_depth, sc.impassable_depth, sc.impassable_depth_velocity])
-        self._hz = (np.zeros(nn), np.zeros(nn), np.full(nn, np.nan), np.full(nn, np.nan), np.zeros(nn),
+        self._hz = (np.zeros(nn), np.full(nn, np.nan), np.full(nn, np.nan), np.zeros(nn),
                     np.full(nr, np.nan), np.zeros(nr), net.vfull, np.full(nn, np.nan), np.full(nn, np.nan), np.zeros(nn))
         self._dt_prev = st.dt_max
         for nid, lev in sc.initial_level.items():
@@ -374,7 +374,7 @@ class FloodModel:
                         outflow_volume=self.outflow_volume)
 
     def summary(self) -> Summary:
-        d_old, haz_old, arrival, impassable, maxdepth, filled, maxq, _, imp_depth, imp_dv, _ = self._hz
+        d_old, arrival, impassable, maxdepth, filled, maxq, _, imp_depth, imp_dv, _ = self._hz
         err = self.mass_balance_error()
         scale = max(self.inflow_volume, self.storage0, 1e-300)
         sc = self.scenario
