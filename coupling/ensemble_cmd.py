@@ -368,6 +368,9 @@ def ensemble(mine, samples, seed, scheduler, workers, connect_timeout, duration,
     timeout = _duration(connect_timeout, "--connect-timeout")
     _positive(flood_depth, "--flood-depth", "metres", "0.5")
     _positive(arrival_depth, "--arrival-depth", "metres", "0.05")
+    if arrival_depth > flood_depth:
+        raise BadInput(f"--arrival-depth {arrival_depth:g} is deeper than --flood-depth {flood_depth:g}: water must "
+                       f"arrive at a place before it can flood it; give --arrival-depth at or below --flood-depth")
     _positive(dx, "--dx", "metres", f"{Settings.dx:g}")
     if within is not None:
         _positive(within, "--within", "metres", "300")

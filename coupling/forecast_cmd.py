@@ -756,6 +756,10 @@ def _forecast(ctx, mine_spec, duration, report, inrush_node, rate, decay, ramp, 
     _positive(arrival_depth, "--arrival-depth", "metres", "0.05")
     _positive(impassable_depth, "--impassable-depth", "metres", "0.5")
     _positive(impassable_dv, "--impassable-dv", "m2/s", "0.6")
+    if arrival_depth > impassable_depth:
+        raise BadInput(f"--arrival-depth {arrival_depth:g} is deeper than --impassable-depth {impassable_depth:g}: "
+                       f"water must arrive at a place before it can make it impassable, or the forecast calls an "
+                       f"impassable place 'not reached'; give --arrival-depth at or below --impassable-depth")
     if dx is not None:
         _positive(dx, "--dx", "metres", "20")
     start_iso = _check_start(start)

@@ -99,6 +99,12 @@ class Scenario:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise MineError(f"scenario {name} must be a positive finite number, got {v!r}")
+        if self.arrival_depth > self.impassable_depth:
+            # water would make a place impassable before it counted as arrived there: the
+            # forecast would call an impassable place 'not reached'
+            raise MineError(f"scenario arrival_depth {self.arrival_depth:g} m is deeper than impassable_depth "
+                            f"{self.impassable_depth:g} m: water must arrive before it can make a place "
+                            f"impassable; give an arrival depth at or below the impassable depth")
         ids = set(n.id for n in mine.nodes)
         for i in self.inrushes or []:
             if i.node not in ids:

@@ -279,6 +279,9 @@ BAD_CASES = {
     "missing hydrograph file": (["--hydrograph", "none.csv"], ["none.csv"]),
     "bad start time": (["--start", "yesterday"], ["--start", "yesterday", "ISO 8601"]),
     "bad threshold": (["--impassable-depth", "0"], ["--impassable-depth", "positive"]),
+    # a place 0.7 m deep was impassable and yet 'not reached' (arrival at 1 m)
+    "arrival deeper than impassable": (["--arrival-depth", "1", "--impassable-depth", "0.5"],
+                                       ["--arrival-depth 1", "--impassable-depth 0.5", "at or below"]),
     "patch at an unknown node": (["--patches", "DIPP"], ["--patches", "'DIPP'", "did you mean DIP"]),
     "bad patch mode": (["--patches", "DIP:fast"], ["--patches", "'fast'", "NODE:closure"]),
     "render without patches": (["--render", "{out}/images"], ["--render", "--patches"]),

@@ -290,6 +290,7 @@ def free_port() -> int:
     (["--rate", "-2"], "--rate -2"),
     (["--rate", "uniform:-1,2"], "--rate"),
     (["--samples", "0"], "--samples 0"),
+    (["--arrival-depth", "0.6", "--flood-depth", "0.5"], "--arrival-depth 0.6 is deeper than --flood-depth 0.5"),
     (["--near", "5000,5000", "--within", "1"], "no node lies within"),
     (["--scheduler", "tcp://127.0.0.1:{port}", "--connect-timeout", "2s"], "no Dask scheduler answered"),
     (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], "--workers"),

@@ -480,3 +480,11 @@ def test_a_roadway_shorter_than_its_fall_is_refused(tmp_path):
     assert_names(problems(path), path, "roadway 'R1'", "length 0.1 m is shorter than the 1 m its inverts differ")
     ok = write(tmp_path, BASE + "length = 1.5\n", "ok.toml")
     assert mines.validate(mines.load(ok)).errors == []
+
+
+def test_a_scenario_whose_water_arrives_deeper_than_it_turns_impassable_is_refused():
+    """arrival 1 m, impassable 0.5 m: a place 0.7 m deep would be impassable and 'not reached'."""
+    from floodnet.model import FloodModel, Scenario
+    with pytest.raises(mines.MineError, match="arrival_depth 1 m is deeper than impassable_depth 0.5 m"):
+        FloodModel(mines.load("demo"), Scenario(duration=600, report_interval=60, arrival_depth=1.0,
+                                                impassable_depth=0.5))
