@@ -9,7 +9,8 @@ layer number, dx, the column height and the end time.  The scheme is PySPH's sto
 ``dam_break_3d`` set-up unchanged: ``WCSPHScheme`` (Tait gamma = 7, continuity
 density, Monaghan artificial viscosity alpha = 0.25, Hughes-Graham wall correction),
 the ``WendlandQuintic`` kernel with h = 1.3 dx, ``EPECIntegrator``, adaptive dt with
-n_damp = 50, c0 = 10 sqrt(2 g H).  Only the geometry is mineflood's; the wall depth
+n_damp = 50, c0 = 10 sqrt(2 g H) (``--alpha`` sets another artificial viscosity,
+to compare the codes at one value).  Only the geometry is mineflood's; the wall depth
 is PySPH's own choice, ``--layers`` (its examples use 1 in 3D and 2 in 2D).
 
 Writes ``frames.npz`` (fluid positions in mineflood's axes at every ``--frame-dt``)
@@ -20,7 +21,6 @@ step excluded, as on mineflood's side), and the particle counts.
 import argparse
 import json
 import os
-import sys
 import time
 
 import numpy as np
@@ -34,6 +34,9 @@ def main():
     ap.add_argument("--frame-dt", type=float, default=None)
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--max-steps", type=int, default=None)
+    # the stock example's 0.25 unless asked: other values compare the two codes at one
+    # artificial viscosity
+    ap.add_argument("--alpha", type=float, default=0.25)
     args, rest = ap.parse_known_args()
 
     from pysph.base.kernels import WendlandQuintic
@@ -66,7 +69,7 @@ def main():
         def create_scheme(self):
             grav = dict(gy=-g) if dim == 2 else dict(gz=-g)
             return WCSPHScheme(["fluid"], ["boundary"], dim=dim, rho0=rho0, c0=c0, h0=h0, hdx=hdx,
-                               alpha=0.25, beta=0.0, gamma=7.0, hg_correction=True,
+                               alpha=args.alpha, beta=0.0, gamma=7.0, hg_correction=True,
                                tensile_correction=False, **grav)
 
         def configure_scheme(self):

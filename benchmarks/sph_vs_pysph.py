@@ -2,7 +2,7 @@
 surge-front error against the experiments, and wall time, side by side.
 
     NUMBA_NUM_THREADS=2 python benchmarks/sph_vs_pysph.py --out DIR [--dims 2 3] [--n 20 40]
-        [--pysph PYTHON] [--pysph-layers N]
+        [--pysph PYTHON] [--pysph-layers N] [--alphas 0.02 0.25] [--pysph-alphas 0.25]
 
 The scene is mineflood's n^2 = 2 dam break (``sph.cases.dam_break``): a column of
 width a = 0.146 m and height 2a against the back wall of a tank 5.5 a long and
@@ -15,7 +15,9 @@ wall lattice to a file, and runs
   mostly on this dissipation), and
 * PySPH's stock WCSPH set-up (``benchmarks/pysph_dam_break.py``, in PySPH's own
   environment) on those very particles, with the wall depth of PySPH's own
-  examples (1 layer in 3D, 2 in 2D; ``--pysph-layers`` to change it).
+  examples (1 layer in 3D, 2 in 2D; ``--pysph-layers`` to change it), at its
+  stock alpha = 0.25 (``--pysph-alphas`` adds others, so that both codes also
+  run at one artificial viscosity).
 
 Both fronts are measured by one rule (``dam_break.front_of_positions``, the
 rule of ``dam_break.front``) at the same 300 times and compared with the same
@@ -40,7 +42,6 @@ import math
 import os
 import subprocess
 import sys
-import time
 
 import numba
 import numpy as np
@@ -58,6 +59,7 @@ DEFAULT_PYSPH_PYTHON = "/work/pysph-venv/bin/python"
 G = 9.81
 A = 0.146
 T_END = 3.0
+PYSPH_ALPHA = 0.25      # the stock dam_break_3d's artificial viscosity
 FRAMES = 300
 
 
@@ -105,13 +107,13 @@ def run_mineflood(dim, n, t_end, frame_dt, alpha):
                     "fluid": int(sim.particles.n_fluid), "steps": steps, "wall_s": sim.wall_s}
 
 
-def run_pysph(python, sim, n, t_end, frame_dt, workdir, layers, threads):
+def run_pysph(python, sim, n, t_end, frame_dt, workdir, layers, threads, alpha=PYSPH_ALPHA):
     scn = os.path.join(workdir, f"scene_{sim.dim}d_n{n}.npz")
     export_scene(sim, scn, t_end, frame_dt)
-    out = os.path.join(workdir, f"pysph_{sim.dim}d_n{n}")
+    out = os.path.join(workdir, f"pysph_{sim.dim}d_n{n}" + ("" if alpha == PYSPH_ALPHA else f"_a{alpha:g}"))
     os.makedirs(out, exist_ok=True)
     env = dict(os.environ, OMP_NUM_THREADS=str(threads))
-    cmd = [python, os.path.join(HERE, "pysph_dam_break.py"), "--scene", scn, "--out", out]
+    cmd = [python, os.path.join(HERE, "pysph_dam_break.py"), "--scene", scn, "--out", out, "--alpha", str(alpha)]
     if layers is not None:
         cmd += ["--layers", str(layers)]
     if threads > 1:
@@ -121,7 +123,7 @@ def run_pysph(python, sim, n, t_end, frame_dt, workdir, layers, threads):
     fr = np.load(os.path.join(out, "frames.npz"))
     x = np.array([db.front_of_positions(p, sim.dx, sim.dim, sim.domain.lo, sim.domain.hi) for p in fr["pos"]])
     return np.stack([fr["t"], x], axis=1), {
-        "code": f"PySPH WCSPH ({timing['layers']} wall layer{'s' if timing['layers'] > 1 else ''})",
+        "code": f"PySPH WCSPH, alpha {alpha:g} ({timing['layers']} wall layer{'s' if timing['layers'] > 1 else ''})",
         "particles": timing["fluid"] + timing["boundary"], "fluid": timing["fluid"],
         # the first step is excluded from the wall time: count the steps it covers
         "steps": timing["timed_steps"], "wall_s": timing["wall_s"], "all_steps": timing["steps"]}
@@ -138,6 +140,8 @@ def main():
     ap.add_argument("--t-end", type=float, default=T_END, help="end time in T = t sqrt(2g/a)")
     ap.add_argument("--alphas", type=float, nargs="+", default=[schemes.stable().alpha, 0.25],
                     help="artificial viscosity of mineflood's runs: the stable default, and PySPH's 0.25")
+    ap.add_argument("--pysph-alphas", type=float, nargs="+", default=[PYSPH_ALPHA],
+                    help="artificial viscosity of PySPH's runs (its stock 0.25; others compare at one value)")
     args = ap.parse_args()
     if not os.path.exists(args.pysph):
         sys.exit(f"PySPH's python {args.pysph} not found: install PySPH in its own environment "
@@ -156,11 +160,14 @@ def main():
                 np.savetxt(os.path.join(args.out, f"front_mineflood_a{alpha:g}_{dim}d_n{n}.csv"), f_ours,
                            delimiter=",", header="t_s,front_x_m", comments="")
                 runs.append((f_ours, info))
-            f_py, info_py = run_pysph(args.pysph, scene(dim, n), n, t_end, frame_dt, args.out,
-                                      args.pysph_layers, threads)
-            np.savetxt(os.path.join(args.out, f"front_pysph_{dim}d_n{n}.csv"), f_py, delimiter=",",
-                       header="t_s,front_x_m", comments="")
-            for fr, inf in runs + [(f_py, info_py)]:
+            pys = []
+            for alpha in args.pysph_alphas:
+                f_py, info_py = run_pysph(args.pysph, scene(dim, n), n, t_end, frame_dt, args.out,
+                                          args.pysph_layers, threads, alpha)
+                np.savetxt(os.path.join(args.out, f"front_pysph_a{alpha:g}_{dim}d_n{n}.csv"), f_py, delimiter=",",
+                           header="t_s,front_x_m", comments="")
+                pys.append((f_py, info_py))
+            for fr, inf in runs + pys:
                 r = {"dim": dim, "a_over_dx": n, "threads": threads, **inf,
                      "s_per_simulated_s": inf["wall_s"] / t_end,
                      "particle_steps_per_s": inf["particles"] * inf["steps"] / inf["wall_s"],
@@ -177,13 +184,13 @@ def main():
         lines.append(f"| {r['dim']}D | {r['a_over_dx']} | {r['code']} | {r['particles']:,} | {r['steps']} | "
                      f"{r['wall_s']:.1f} | {r['s_per_simulated_s']:.0f} | {r['particle_steps_per_s']:.2e} | "
                      f"{cell('KO_exp')} | {cell('KO_DSPH')} | {cell('MM_n2')} |")
-    k = len(args.alphas) + 1
+    k = len(args.alphas) + len(args.pysph_alphas)
     for i in range(0, len(rows), k):
-        py = rows[i + k - 1]
-        for a in rows[i:i + k - 1]:
-            lines.append(f"\n{a['dim']}D a/dx {a['a_over_dx']}, {a['code']}: PySPH / mineflood wall time "
-                         f"{py['wall_s'] / a['wall_s']:.2f}, particle-steps/s ratio "
-                         f"{a['particle_steps_per_s'] / py['particle_steps_per_s']:.2f}")
+        for py in rows[i + len(args.alphas):i + k]:
+            for a in rows[i:i + len(args.alphas)]:
+                lines.append(f"\n{a['dim']}D a/dx {a['a_over_dx']}, {a['code']} against {py['code']}: PySPH / "
+                             f"mineflood wall time {py['wall_s'] / a['wall_s']:.2f}, particle-steps/s ratio "
+                             f"{a['particle_steps_per_s'] / py['particle_steps_per_s']:.2f}")
     write_results(args.out, "sph_vs_pysph", data, "\n".join(lines) + "\n")
 
 
