@@ -30,8 +30,8 @@ from mines import MineError
 
 from . import ensemble as E
 from .cli_errors import BadInput, RunFailed, describe_failure
-from .forecast_cmd import (DEFAULT_DURATION, _duration, _load_mine, _node_check, _positive, _version,
-                           default_report_interval, shaft_stations)
+from .forecast_cmd import (DEFAULT_DURATION, _duration, _inrush_node_check, _load_mine, _node_check, _positive,
+                           _version, default_report_interval, shaft_stations)
 from .units import format_clock, format_duration, parse_duration
 
 KEY_PLACES_SHOWN = 30
@@ -67,10 +67,18 @@ def candidate_nodes(mine, inrush: tuple[str, ...], near: str | None, within: flo
     if (near is None) != (within is None):
         raise BadInput("--near and --within go together: --near X,Y (or NODE) --within METRES")
     for n in inrush:
-        _node_check(mine, n, "--inrush", spec)
+        _inrush_node_check(mine, n, spec)
     chosen = set(inrush)
     if near is not None:
-        chosen.update(_near(mine, near, within, spec))
+        from mines.validate import BOUNDARY_KINDS
+        found = _near(mine, near, within, spec)
+        # outlets and shaft tops hold no water: an inrush sampled there would leave unseen
+        inside = [n for n in found if mine.node(n).kind not in BOUNDARY_KINDS]
+        if not inside:
+            raise BadInput(f"--near {near} --within {within:g}: the nodes there ({', '.join(found)}) are all outlets "
+                           f"or shaft tops, where an inrush would leave the mine unseen; give a larger --within "
+                           f"or a point inside the mine")
+        chosen.update(inside)
     if not chosen:
         chosen = {i.node for i in mine.inrushes}
     if not chosen:

@@ -142,6 +142,15 @@ def _node_check(mine, node: str, option: str, spec: str) -> None:
                    f"{hint}list them with 'mineflood info {shlex.quote(str(spec))} --json'")
 
 
+def _inrush_node_check(mine, node: str, spec: str) -> None:
+    """--inrush NODE names a node inside the mine, not a boundary the water would leave by."""
+    from mines.validate import boundary_inrush_problem
+    _node_check(mine, node, "--inrush", spec)
+    why = boundary_inrush_problem(mine, node)
+    if why is not None:
+        raise BadInput(f"{mine.source}: --inrush {node}: {why}")
+
+
 # ----------------------------------------------------------------------- the scenario
 def build_inrushes(mine, *, node, rate, decay, ramp, hydrograph_csv, stop, spec="MINE"):
     """The inrushes of the run: the command line's (one) if any inrush option is given,
@@ -162,7 +171,7 @@ def build_inrushes(mine, *, node, rate, decay, ramp, hydrograph_csv, stop, spec=
     file_inr = list(mine.inrushes)
     shaped = rate is not None or hydrograph_csv is not None
     if node is not None:
-        _node_check(mine, node, "--inrush", spec)
+        _inrush_node_check(mine, node, spec)
     if not shaped and node is None:
         inrushes = [Inrush(i.node, dataclasses.replace(i.hydrograph)) for i in file_inr]
     else:

@@ -20,6 +20,7 @@ import numpy as np
 from mines import Inrush, Mine
 from mines.model import HYDROGRAPH_KINDS
 from mines.errors import MineError
+from mines.validate import boundary_inrush_problem
 
 from . import kernels as K
 from .network import BOX, CELL, FIXED, FREE, SHAFT, STORAGE, Network, build_network
@@ -109,6 +110,9 @@ class Scenario:
         for i in self.inrushes or []:
             if i.node not in ids:
                 raise MineError(f"{mine.source}: inrush node {i.node!r} is not in the mine; name an existing node")
+            why = boundary_inrush_problem(mine, i.node)
+            if why is not None:
+                raise MineError(f"{mine.source}: inrush at {why}")
         for nid, lev in self.initial_level.items():
             if nid not in ids:
                 raise MineError(f"{mine.source}: initial level given for node {nid!r}, which is not in the mine")

@@ -61,6 +61,34 @@ def _finite(v) -> bool:
         return False
 
 
+#: node kinds that are boundaries of the network: their level is the surface's or the
+#: outlet's, and they hold no water of their own
+BOUNDARY_KINDS = ("outlet", "shaft_top")
+
+
+def boundary_inrush_problem(mine: Mine, node_id: str) -> str | None:
+    """Why an inrush cannot enter at node ``node_id`` (None if it can): a boundary node
+    holds no water, so whatever came in there would leave the mine unseen (an inrush at
+    a shaft top was dropped: 0 m3 flowed in, every place 'not reached').  The message
+    names the nodes the water reaches first inside the mine."""
+    idx = mine.node_index()
+    if node_id not in idx:
+        return None
+    node = mine.nodes[idx[node_id]]
+    if node.kind not in BOUNDARY_KINDS:
+        return None
+    what = "a shaft top, open to the surface" if node.kind == "shaft_top" else "an outlet"
+    inside = []
+    for r in mine.roadways:
+        other = r.to_node if r.from_node == node_id else r.from_node if r.to_node == node_id else None
+        if other is not None and mine.nodes[idx[other]].kind not in BOUNDARY_KINDS:
+            inside.append(f"{other} (by roadway {r.id})")
+    where = (f"the water reaches {' or '.join(inside)} first: put the inrush there" if inside else
+             "put the inrush at a node inside the mine")
+    return (f"node {node_id!r} is {what}, a boundary of the network: it holds no water of its own, so an "
+            f"inrush there would leave the mine unseen; {where}")
+
+
 def validate(mine: Mine) -> ValidationReport:
     rep = ValidationReport()
     err, warn = rep.errors.append, rep.warnings.append
@@ -200,6 +228,8 @@ def validate(mine: Mine) -> ValidationReport:
         w = _where(mine, "inrush", f"#{k + 1} at {inr.node}", inr.line)
         if inr.node not in index:
             err(f"{w}: node {inr.node!r} is not in the mine; name an existing node")
+        elif (why := boundary_inrush_problem(mine, inr.node)) is not None:
+            err(f"{w}: {why}")
         h = inr.hydrograph
         if h.kind in ("constant", "ramp", "decay") and (not _finite(h.rate) or h.rate < 0):
             err(f"{w}: rate must be a finite number >= 0 m^3/s, got {h.rate!r}")

@@ -265,6 +265,9 @@ def test_mine_warnings_go_to_stderr_and_the_run_goes_on(line_mine):
 BAD_CASES = {
     "unknown inrush node": (["--inrush", "NOPE", "--rate", "1"], ["NOPE", "--inrush", "not in the mine"]),
     "unknown report node": (["--node", "DIPP"], ["DIPP", "--node", "did you mean 'DIP'"]),
+    # the water was dropped: 0 m3 flowed in and every place read 'not reached'
+    "inrush at an outlet": (["--inrush", "PORTAL", "--rate", "1"], ["--inrush PORTAL", "is an outlet",
+                                                                     "leave the mine unseen", "put the inrush there"]),
     "negative rate": (["--rate", "-1"], ["--rate", ">= 0"]),
     "NaN rate": (["--rate", "nan"], ["--rate", "nan", "finite"]),
     "rate beyond any inrush": (["--rate", "1e300"], ["--rate 1e+300", "beyond 10000 m3/s"]),

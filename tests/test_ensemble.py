@@ -290,6 +290,7 @@ def free_port() -> int:
     (["--rate", "-2"], "--rate -2"),
     (["--rate", "uniform:-1,2"], "--rate"),
     (["--samples", "0"], "--samples 0"),
+    (["--inrush", "SHAFT_TOP"], "--inrush SHAFT_TOP: node 'SHAFT_TOP' is a shaft top"),
     (["--arrival-depth", "0.6", "--flood-depth", "0.5"], "--arrival-depth 0.6 is deeper than --flood-depth 0.5"),
     (["--near", "5000,5000", "--within", "1"], "no node lies within"),
     (["--scheduler", "tcp://127.0.0.1:{port}", "--connect-timeout", "2s"], "no Dask scheduler answered"),
@@ -302,3 +303,11 @@ def test_bad_input_exits_2_with_a_message(args, message, tmp_path):
     assert r.exit_code == 2, r.output
     assert message in r.output
     assert not os.listdir(tmp_path)
+
+
+def test_near_leaves_out_the_boundaries_an_inrush_would_leave_by():
+    """--near the demo's shaft top: its collar holds no water, the two shaft stations below do."""
+    from coupling.ensemble_cmd import candidate_nodes
+    import mines
+    mine = mines.load("demo")
+    assert candidate_nodes(mine, (), "SHAFT_TOP", 1.0, "demo") == ["L1_SHAFT", "L2_SHAFT"]

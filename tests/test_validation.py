@@ -180,6 +180,15 @@ def test_inrush_at_a_missing_node(tmp_path):
                  "name an existing node")
 
 
+def test_an_inrush_at_an_outlet_is_refused_naming_the_node_inside(tmp_path):
+    """An outlet holds no water: an inrush there was dropped (0 m3 in, every place 'not reached')."""
+    text = BASE + '\n[[inrush]]\nnode = "B"\nkind = "constant"\nrate = 1.0\n'
+    path = write(tmp_path, text)
+    msg = problems(path)
+    assert_names(msg, path, loc(path, text, 'node = "B"'), "'B' is an outlet", "leave the mine unseen",
+                 "A (by roadway R1)")
+
+
 def test_storage_table_that_does_not_increase(tmp_path):
     text = BASE + textwrap.dedent('''
         [[node]]
@@ -488,3 +497,12 @@ def test_a_scenario_whose_water_arrives_deeper_than_it_turns_impassable_is_refus
     with pytest.raises(mines.MineError, match="arrival_depth 1 m is deeper than impassable_depth 0.5 m"):
         FloodModel(mines.load("demo"), Scenario(duration=600, report_interval=60, arrival_depth=1.0,
                                                 impassable_depth=0.5))
+
+
+def test_a_scenario_inrush_at_a_shaft_top_is_refused():
+    """The demo's shaft top is open to the surface; water let in there was never counted."""
+    from floodnet.model import FloodModel, Scenario
+    from mines import Hydrograph, Inrush
+    with pytest.raises(mines.MineError, match=r"'SHAFT_TOP' is a shaft top.*L1_SHAFT \(by roadway SHAFT_U\)"):
+        FloodModel(mines.load("demo"), Scenario(duration=600, report_interval=60,
+                                                inrushes=[Inrush("SHAFT_TOP", Hydrograph("constant", rate=1.0))]))
