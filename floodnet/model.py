@@ -20,7 +20,7 @@ import numpy as np
 from mines import Inrush, Mine
 from mines.model import HYDROGRAPH_KINDS
 from mines.errors import MineError
-from mines.validate import boundary_inrush_problem
+from mines.validate import BOUNDARY_KINDS, boundary_inrush_problem
 
 from . import kernels as K
 from .network import BOX, CELL, FIXED, FREE, SHAFT, STORAGE, Network, build_network
@@ -218,13 +218,23 @@ class FloodModel:
                      i64(s_t1), f64(tt), f64(qq))
         pumps = mine.pumps if sc.pumps else []
         zout = max(n.z for n in mine.nodes)
-        p_node, p_to, p_c0, p_c1, ph, pq, pon, poff = ([] for _ in range(8))
+        p_node, p_to, p_c0, p_c1, ph, pq, pon, poff, p_zout = ([] for _ in range(9))
         for p in pumps:
-            p_node.append(idx[p.node]); p_to.append(idx[p.to_node] if p.to_node else -1)
+            p_node.append(idx[p.node])
+            dest = mine.nodes[idx[p.to_node]] if p.to_node else None
+            if dest is not None and dest.kind in BOUNDARY_KINDS:
+                # a boundary holds no water: what a pump delivers there leaves the mine (it
+                # was added to the boundary's volume and lost from the balance: 150 m3 of
+                # 360 m3 in 30 min), lifted to that boundary's level
+                p_to.append(-1)
+                p_zout.append(dest.fixed_level if dest.kind == "outlet" and dest.outlet == "fixed" else dest.z)
+            else:
+                p_to.append(idx[p.to_node] if p.to_node else -1)
+                p_zout.append(float(zout))
             p_c0.append(len(ph)); ph.extend(p.curve[:, 0]); pq.extend(p.curve[:, 1]); p_c1.append(len(ph))
             pon.append(p.on_depth); poff.append(p.off_depth)
         self._pmp = (i64(p_node), i64(p_to), i64(p_c0), i64(p_c1), f64(ph), f64(pq), f64(pon), f64(poff),
-                     np.zeros(len(p_node), dtype=np.int64), np.full(len(p_node), float(zout)), np.zeros(len(p_node)))
+                     np.zeros(len(p_node), dtype=np.int64), f64(p_zout), np.zeros(len(p_node)))
         st = self.settings
         self._prm = np.array([st.courant, st.wave_courant, st.dt_max, 1.0 if st.advection else 0.0,
                               st.newton_tol, st.dt_min, float(LIMITERS.index(st.limiter))])

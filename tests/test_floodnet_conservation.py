@@ -71,3 +71,23 @@ def test_lake_at_rest_in_a_full_network_stays_at_rest():
     fm.run()
     assert _max_speed(fm) <= 1e-10
     assert np.all(np.abs(fm.eta[fm.V > 0] - 20.0) <= 1e-8)
+
+
+def test_water_pumped_to_a_shaft_top_leaves_the_mine_and_is_counted():
+    # the loop mine's sump pump delivering to its shaft top (a boundary: it holds no water)
+    # instead of to the surface. The pumped water was added to the boundary's volume and
+    # dropped from the balance (a 40 % balance error in a SWMM model pumping to an outfall);
+    # it must count as outflow, at the rate of the same pump lifting to the same height
+    flat = np.array([[0.0, 0.3], [500.0, 0.3]])          # 0.3 m3/s at any lift: the same flow both ways
+    runs = {}
+    for to in (None, "TOP"):
+        m = loop_mine(inflow=3.0)
+        p = m.pumps[0]
+        m.pumps[0] = mines.Pump(p.id, p.node, to, flat, on_depth=p.on_depth, off_depth=p.off_depth)
+        fm = FloodModel(m, Scenario(duration=3 * 3600, report_interval=600))
+        fm.run()
+        runs[to] = fm
+        assert _balance(fm) <= 1e-10 * fm.inflow_volume
+    assert runs["TOP"].outflow_volume > 1e3, "the pump must have run for this test to mean anything"
+    # the same pumping: the sump's history does not depend on where the water goes once out
+    assert runs["TOP"].outflow_volume == pytest.approx(runs[None].outflow_volume, rel=1e-12)
