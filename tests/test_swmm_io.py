@@ -218,6 +218,34 @@ def test_every_flow_unit_converts_inflows_with_its_factor_and_picks_ft_or_m(unit
     assert m.roadways[0].length == pytest.approx(100 * length, rel=REL)
 
 
+def test_section_headers_are_read_by_their_start_as_swmm_reads_them(tmp_path):
+    """[OPTION], [JUNCTION], [XSECT], [INFLOW], [COORDINATE] are SWMM's [OPTIONS], ... (it
+    matches a header by the start of its name): an [OPTION] section with FLOW_UNITS CMS
+    was skipped and the file read in feet, and its [INFLOW] inrush lost."""
+    p = tmp_path / "short.inp"
+    p.write_text("[OPTION]\nFLOW_UNITS CMS\nFLOW_ROUTING DYNWAVE\n[JUNCTION]\nA 10 2\n[OUTFALL]\nB 9 FREE\n"
+                 "[CONDUIT]\nC A B 100 0.02 0 0\n[XSECT]\nC CIRCULAR 1 0 0 0\n"
+                 "[INFLOW]\nA FLOW \"\" FLOW 1 1 0.5\n[COORDINATE]\nA 0 0\nB 100 0\n")
+    m = _read_strict(p)
+    assert m.nodes[0].z == 10.0 and m.roadways[0].length == 100.0      # metres, not feet
+    assert m.roadways[0].section.width == 1.0
+    assert m.inrushes[0].hydrograph.rate == pytest.approx(0.5, rel=REL)
+
+
+def test_interface_files_the_import_cannot_read_are_named_in_a_warning(tmp_path):
+    """[FILES] USE INFLOWS adds inflows SWMM reads from another file, USE HOTSTART sets the
+    start state: both were dropped without a word (the forecast starts dry, without them)."""
+    p = tmp_path / "files.inp"
+    p.write_text("[OPTIONS]\nFLOW_UNITS CMS\nFLOW_ROUTING DYNWAVE\n[FILES]\nUSE HOTSTART \"state.hsf\"\n"
+                 "USE INFLOWS \"inflows.txt\"\nSAVE OUTFLOWS \"out.txt\"\n[JUNCTIONS]\nA 10 2\n[OUTFALLS]\nB 9 FREE\n"
+                 "[CONDUITS]\nC A B 100 0.02 0 0\n[XSECTIONS]\nC CIRCULAR 1 0 0 0\n[COORDINATES]\nA 0 0\nB 100 0\n")
+    with pytest.warns(SwmmImportWarning) as caught:
+        read_inp(p)
+    text = " ".join(str(w.message) for w in caught)
+    assert "USE HOTSTART (line 5)" in text and "USE INFLOWS (line 6)" in text and "SAVE" not in text
+    assert "the mine starts dry" in text
+
+
 # ---------------------------------------------------------------------- errors
 _ERR_BASE = ["[OPTIONS]", "FLOW_UNITS CMS", "[JUNCTIONS]", "A 0 2", "B -1 2", "[CONDUITS]", "{conduit}",
              "[XSECTIONS]", "{xsect}"]
@@ -232,6 +260,8 @@ def _bad_file(tmp_path, conduit="C1 A B 100 0.02 0 0", xsect="C1 RECT_CLOSED 2 3
 @pytest.mark.parametrize("conduit, xsect, line, section, needles", [
     ("C1 A Q 100 0.02 0 0", "C1 RECT_CLOSED 2 3 0 0", 7, "CONDUITS", ("'C1'", "'Q'", "define the node")),
     ("C1 A B 100 0.02 0 0", "C1 HORIZ_ELLIPSE 2 3 0 0", 9, "XSECTIONS", ("'C1'", "HORIZ_ELLIPSE", "replace it")),
+    # the barrels in field 5 (as the manual prints it) were read as one barrel; SWMM refuses the line
+    ("C1 A B 100 0.02 0 0", "C1 CUSTOM 2 SC 3", 9, "XSECTIONS", ("'C1'", "field 7", "CUSTOM Geom1 Curve 0 0")),
     ("C1 A B long 0.02 0 0", "C1 RECT_CLOSED 2 3 0 0", 7, "CONDUITS", ("'C1'", "length", "'long'")),
     ("C1 A B 100", "C1 RECT_CLOSED 2 3 0 0", 7, "CONDUITS", ("'C1'", "expected at least 7 fields")),
     ("C1 A B 100 0.02 0 0", "C1 RECT_CLOSED 2 -3 0 0", 9, "XSECTIONS", ("'C1'", "width", "> 0")),
@@ -268,6 +298,33 @@ def test_functional_storage_is_tabulated_to_its_closed_form_volume(tmp_path):
     assert s.depth[0] == 0.0 and s.depth[-1] == 4.0
     assert s.volume(4.0) == pytest.approx(5 * 4 + 10 * 4 ** 3 / 3, rel=2e-6)
     assert s.area[0] == 5.0 and s.area[-1] == pytest.approx(165.0, rel=REL)
+
+
+def test_a_byte_order_mark_and_a_windows_code_page_are_read_as_swmm_reads_them(tmp_path):
+    """A UTF-8 BOM was 'data before the first [SECTION] header'; a Windows-1252 file read as
+    UTF-8 with replacement merged 'Schächt1' and 'Schöcht1' into one (duplicate) id."""
+    body = ("[OPTIONS]\nFLOW_UNITS CMS\nFLOW_ROUTING DYNWAVE\n[JUNCTIONS]\nSchächt1 10 2\nSchöcht1 10 2\n"
+            "[OUTFALLS]\nB 9 FREE\n[CONDUITS]\nC1 Schächt1 B 100 0.02 0 0\nC2 Schöcht1 B 100 0.02 0 0\n"
+            "[XSECTIONS]\nC1 CIRCULAR 1 0 0 0\nC2 CIRCULAR 1 0 0 0\n"
+            "[COORDINATES]\nSchächt1 0 0\nSchöcht1 0 50\nB 100 0\n")
+    p = tmp_path / "bom.inp"
+    p.write_bytes(b"\xef\xbb\xbf" + body.encode("utf-8"))
+    assert [n.id for n in _read_strict(p).nodes][:2] == ["Schächt1", "Schöcht1"]
+    p = tmp_path / "cp1252.inp"
+    p.write_bytes(body.encode("cp1252"))
+    with pytest.warns(SwmmImportWarning, match="not UTF-8"):
+        m = read_inp(p)
+    assert [n.id for n in m.nodes][:2] == ["Schächt1", "Schöcht1"]
+
+
+def test_parabolic_storage_is_read_by_swmms_keyword(tmp_path):
+    """SWMM's keyword is PARABOLIC (it refuses PARABOLOID, which this reader asked for):
+    a paraboloid 10 m long, 6 m wide, 4 m high has A = pi (5)(3)/4 d, linear, volume pi 15/8 D^2."""
+    p = tmp_path / "par.inp"
+    p.write_text("[OPTIONS]\nFLOW_UNITS CMS\nFLOW_ROUTING DYNWAVE\n"
+                 "[STORAGE]\nS 0 4 0 PARABOLIC 10 6 4 0 0\n[COORDINATES]\nS 0 0\n")
+    s = read_inp(p).nodes[0].storage
+    assert s.volume(4.0) == pytest.approx(math.pi * 15 / 8 * 16, rel=REL)
 
 
 def test_missing_coordinates_get_a_seeded_layout_and_keep_file_lengths(tmp_path):

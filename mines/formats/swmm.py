@@ -9,6 +9,10 @@ number in both systems (SWMM applies the 1.486 factor itself). Map coordinates f
 
 Import mapping (``read_inp``)
 -----------------------------
+* The file is read as UTF-8 (a byte-order mark is dropped), or else in the Windows code
+  page SWMM writes (a warning says so). A section header names the section whose SWMM
+  word its name starts with, as SWMM reads it: ``[OPTION]``, ``[JUNCTION]``, ``[XSECT]``
+  are ``[OPTIONS]``, ``[JUNCTIONS]``, ``[XSECTIONS]``.
 * ``[JUNCTIONS]`` -> kind "junction". Invert elevation -> ``z``. SWMM's max depth,
   surcharge depth and ponded area have no counterpart (mine roadways are closed and
   water stands as high as the heads require) and are dropped. ``write_inp`` keeps the
@@ -22,7 +26,7 @@ Import mapping (``read_inp``)
   curve; a first row above depth 0 gets a (0, 0) row prepended, which is exactly SWMM's
   own rule (area linear from zero below the first row); above the last row SWMM
   extrapolates linearly, so a row at the node's max depth is appended when the last
-  segment slopes. FUNCTIONAL (A = a0 + a1*d^a2), CYLINDRICAL, CONICAL, PARABOLOID and
+  segment slopes. FUNCTIONAL (A = a0 + a1*d^a2), CYLINDRICAL, CONICAL, PARABOLIC and
   PYRAMIDAL are tabulated up to the max depth: exactly (two rows) when the area is
   constant or linear, otherwise on a grid refined until the stored volume at full depth
   matches the closed form to 1e-6.
@@ -33,11 +37,14 @@ Import mapping (``read_inp``)
   (``C1``, ``C1~b2``, ...), which is exact. Average loss K is split half to the entry and
   half to the exit loss (a warning says so).
 * Cross-sections: RECT_CLOSED -> rectangle; RECT_OPEN -> rectangle (SWMM's is open-
-  topped: mineflood treats it as closed at its height; warning); CIRCULAR -> circle;
+  topped: mineflood treats it as closed at its height, with the friction of SWMM's
+  three-sided channel, geom3 = 0, whatever geom3 says; warning); CIRCULAR -> circle;
   FORCE_MAIN -> circle (same geometry; SWMM's full-pipe Hazen-Williams/Darcy friction is
   replaced by the conduit's Manning n; warning); TRAPEZOIDAL (geom1 height, geom2 bottom
   width, geom3/geom4 side slopes) -> trapezoid with ``top_width = bottom + (s1+s2)*height``
-  (exact widths and areas; open-topped in SWMM, closed in mineflood; warning);
+  (exact widths and areas; open-topped in SWMM, closed in mineflood; warning; with
+  unequal side slopes the symmetric trapezoid's walls are shorter than SWMM's, so its
+  friction is lower: 7 % more full flow for slopes 0 and 4 at height 2, width 3);
   MODBASKETHANDLE whose roof radius is width/2 (or less, which SWMM raises to width/2) ->
   arch, exactly; CUSTOM whose Shape curve has a linear width profile -> trapezoid (or
   rectangle). Every other shape (ellipses, egg, horseshoe, SWMM's ARCH pipe-arch table,
@@ -50,7 +57,8 @@ Import mapping (``read_inp``)
   refused. Ideal pumps (curve ``*``) are refused. Startup/shutoff depths ->
   ``on_depth``/``off_depth``. A pump into an outfall tagged ``mineflood:discharge``
   (written by ``write_inp`` for pumps that lift water out of the mine) gets
-  ``to_node=None`` and that outfall is dropped.
+  ``to_node=None`` and that outfall is dropped; a pump into any other outfall delivers
+  there, which takes the water out of the mine (``floodnet`` counts it as outflow).
 * ``[INFLOWS]`` (FLOW only) with ``[TIMESERIES]`` -> inrushes: the scaled time series
   becomes a "table" hydrograph (times as decimal hours, H:MM[:SS] or with dates, all
   converted to seconds from the simulation start; SWMM's zero outside the series is
@@ -61,8 +69,11 @@ Import mapping (``read_inp``)
   ``networkx.spring_layout`` position (a warning lists them); conduit lengths still come
   from the file.
 * Weirs, orifices, outlets, dividers and street inlets are refused (no counterpart);
-  subcatchments/rainfall, RDII, groundwater, controls and unknown sections are ignored
-  with a warning; water quality, evaporation and map decoration are ignored silently.
+  subcatchments/rainfall, RDII, groundwater, controls, ``[FILES]`` USE lines (interface
+  inflows and hot-start states are not read: the mine starts dry) and unknown sections
+  are ignored with a warning; water quality, evaporation and map decoration are ignored
+  silently. A CUSTOM cross-section line with 5 fields is refused (SWMM reads barrels from
+  field 7 and refuses it too).
 
 Every problem is a :class:`~mines.MineError` naming the file, the line, the section and
 the item, and saying what to change. Warnings are issued as :class:`SwmmImportWarning`.
@@ -122,6 +133,38 @@ _USED_SECTIONS = {"JUNCTIONS", "OUTFALLS", "STORAGE", "CONDUITS", "XSECTIONS", "
                   "TIMESERIES", "INFLOWS", "DWF", "COORDINATES"}
 
 
+# SWMM matches a section header by the start of its name (EPA SWMM 5 text.h, ``ws_*``):
+# [OPTION], [JUNCTION] or [XSECT] are its [OPTIONS], [JUNCTIONS] and [XSECTIONS]. Read
+# by exact name, an [OPTION] section with FLOW_UNITS CMS was skipped and the file read
+# in feet and cubic feet per second.
+_SECTION_PREFIXES = {
+    "TITLE": "TITLE", "OPTION": "OPTIONS", "FILE": "FILES", "RAINGAGE": "RAINGAGES", "TEMPERATURE": "TEMPERATURE",
+    "EVAP": "EVAPORATION", "SUBCATCHMENT": "SUBCATCHMENTS", "SUBAREA": "SUBAREAS", "INFIL": "INFILTRATION",
+    "AQUIFER": "AQUIFERS", "GROUNDWATER": "GROUNDWATER", "SNOWPACK": "SNOWPACKS", "JUNC": "JUNCTIONS",
+    "OUTFALL": "OUTFALLS", "STORAGE": "STORAGE", "DIVIDER": "DIVIDERS", "CONDUIT": "CONDUITS", "PUMP": "PUMPS",
+    "ORIFICE": "ORIFICES", "WEIR": "WEIRS", "OUTLET": "OUTLETS", "XSECT": "XSECTIONS", "TRANSECT": "TRANSECTS",
+    "LOSS": "LOSSES", "CONTROL": "CONTROLS", "POLLUT": "POLLUTANTS", "LANDUSE": "LANDUSES", "BUILDUP": "BUILDUP",
+    "WASHOFF": "WASHOFF", "COVERAGE": "COVERAGES", "INFLOW": "INFLOWS", "DWF": "DWF", "PATTERN": "PATTERNS",
+    "RDII": "RDII", "HYDROGRAPH": "HYDROGRAPHS", "LOADING": "LOADINGS", "TREATMENT": "TREATMENT", "CURVE": "CURVES",
+    "TIMESERIES": "TIMESERIES", "REPORT": "REPORT", "MAP": "MAP", "COORDINATE": "COORDINATES",
+    "VERTICES": "VERTICES", "POLYGON": "POLYGONS", "SYMBOL": "SYMBOLS", "LABEL": "LABELS", "BACKDROP": "BACKDROP",
+    "TAG": "TAGS", "PROFILE": "PROFILES", "LID_CONTROL": "LID_CONTROLS", "LID_USAGE": "LID_USAGE", "GWF": "GWF",
+    "ADJUSTMENT": "ADJUSTMENTS", "EVENT": "EVENTS", "STREET": "STREETS", "INLET": "INLETS",
+    "INLET_USAGE": "INLET_USAGE",
+}
+
+
+def section_name(header: str) -> str:
+    """The section a header names, as SWMM reads it: by the longest SWMM section word
+    its name starts with ("OPTION" -> "OPTIONS"); a name no word starts is kept."""
+    name = header.strip().upper()
+    best = ""
+    for prefix in _SECTION_PREFIXES:
+        if name.startswith(prefix) and len(prefix) > len(best):
+            best = prefix
+    return _SECTION_PREFIXES[best] if best else name
+
+
 class SwmmImportWarning(UserWarning):
     """Something in a SWMM file that mineflood approximates or ignores."""
 
@@ -168,7 +211,7 @@ def _split_sections(text: str, src: str) -> dict[str, list[_Row]]:
             end = s.find("]")
             if end < 0:
                 raise MineError(f"{src}:{k}: malformed section header {s!r}; write it as [NAME]")
-            current = s[1:end].strip().upper()
+            current = section_name(s[1:end])
             sections.setdefault(current, [])
             continue
         if current == "TITLE":
@@ -277,6 +320,10 @@ _NOTE_TEXT = {
     "rdii": "RDII inflows are ignored",
     "controls": "[CONTROLS] rules are ignored (pumps follow their startup/shutoff depths only)",
     "unknown_section": "unknown sections were ignored",
+    "encoding": "the file is not UTF-8; it was read in the Windows code page SWMM writes (check non-ASCII ids)",
+    "use_file": "[FILES] USE lines name SWMM interface files, which mineflood does not read: the inflows of "
+                "USE INFLOWS / RUNOFF / RDII / RAINFALL are left out, and a USE HOTSTART state is not taken "
+                "(the mine starts dry); give the inflow as [INFLOWS] or with --inrush and --hydrograph",
 }
 
 
@@ -520,7 +567,9 @@ def _read_storage(ctx: _Ctx, curves: dict[str, _Curve]) -> list[_NodeRec]:
                                 f"curve {cname!r} is of type {c.kind}, not Storage")
             spec = ("TABULAR", c)
             n_used = 6
-        elif shape in ("FUNCTIONAL", "CYLINDRICAL", "CONICAL", "PARABOLOID", "PYRAMIDAL"):
+        elif shape in ("FUNCTIONAL", "CYLINDRICAL", "CONICAL", "PARABOLIC", "PARABOLOID", "PYRAMIDAL"):
+            # PARABOLIC is SWMM's keyword; PARABOLOID, which SWMM refuses, was this reader's
+            shape = "PARABOLIC" if shape == "PARABOLOID" else shape
             ctx.need("STORAGE", row, "storage unit", 8, fmt)
             p = [ctx.num("STORAGE", row, "storage unit", nid, k, f"{shape} parameter {k - 4}") for k in (5, 6, 7)]
             spec = (shape, p)
@@ -528,7 +577,7 @@ def _read_storage(ctx: _Ctx, curves: dict[str, _Curve]) -> list[_NodeRec]:
         else:
             raise ctx.error("STORAGE", row, "storage unit", nid,
                             f"unknown storage shape {row.toks[4]!r}; use TABULAR, FUNCTIONAL, CYLINDRICAL, "
-                            f"CONICAL, PARABOLOID or PYRAMIDAL")
+                            f"CONICAL, PARABOLIC or PYRAMIDAL")
         extra = [t for t in row.toks[n_used + 1:] if t not in ("", "0", "0.0")]
         if extra:
             ctx.note("storage_loss", nid)
@@ -552,7 +601,7 @@ def _storage_area_fn(ctx: _Ctx, rec: _NodeRec):
             raise ctx.error("STORAGE", rec.row, "storage unit", nid,
                             "FUNCTIONAL constant (area at depth 0) must be >= 0")
         return (lambda d: a0 + a1 * d ** a2), (a2 in (0.0, 1.0) or a1 == 0.0)
-    if p0 <= 0 or p1 <= 0 or p2 < 0 or (shape == "PARABOLOID" and p2 == 0):
+    if p0 <= 0 or p1 <= 0 or p2 < 0 or (shape == "PARABOLIC" and p2 == 0):
         raise ctx.error("STORAGE", rec.row, "storage unit", nid,
                         f"{shape} needs positive length and width and a non-negative third parameter")
     if shape == "CYLINDRICAL":
@@ -562,7 +611,7 @@ def _storage_area_fn(ctx: _Ctx, rec: _NodeRec):
         A, B, Z = p0 / 2, p1 / 2, p2
         a0, a1, a2 = math.pi * A * B, 2 * math.pi * B * Z, math.pi * B / A * Z * Z
         return (lambda d: a0 + a1 * d + a2 * d * d), a2 == 0.0
-    if shape == "PARABOLOID":
+    if shape == "PARABOLIC":
         a1 = math.pi * (p0 / 2) * (p1 / 2) / p2
         return (lambda d: a1 * d), True
     L, W, Z = p0, p1, p2  # PYRAMIDAL
@@ -649,6 +698,12 @@ def _section_from_xsect(ctx: _Ctx, row: _Row, curves: dict[str, _Curve]) -> tupl
                         f"TRAPEZOIDAL or MODBASKETHANDLE of similar area and height")
     ctx.need("XSECTIONS", row, "conduit", 6 if shape != "CUSTOM" else 4,
              "Link Shape Geom1 Geom2 Geom3 Geom4 Barrels")
+    if shape == "CUSTOM" and len(row.toks) == 5:
+        # the manual prints 'Link CUSTOM Geom1 Curve (Barrels)', but SWMM reads the barrels
+        # from field 7 and refuses five fields (its error 203); read as one barrel here
+        raise ctx.error("XSECTIONS", row, "conduit", lid,
+                        "a CUSTOM line with 5 fields: SWMM reads the number of barrels from field 7; write "
+                        "'Link CUSTOM Geom1 Curve 0 0 Barrels'")
     g1 = ctx.num("XSECTIONS", row, "conduit", lid, 2, "geom1 (full height)", positive=True) * L
     barrels = 1
     if len(row.toks) >= 7 and row.toks[6] != "":
@@ -1036,6 +1091,10 @@ def _check_sections(ctx: _Ctx, routing: str):
             ctx.note("rdii", f"[{sec}]")
         elif sec == "CONTROLS":
             ctx.note("controls", "[CONTROLS]")
+        elif sec == "FILES":
+            for row in rows:
+                if row.toks[0].upper() == "USE" and len(row.toks) > 1:
+                    ctx.note("use_file", f"USE {row.toks[1].upper()} (line {row.line})")
         elif sec not in _SILENT_SECTIONS and sec not in _USED_SECTIONS:
             ctx.note("unknown_section", f"[{sec}]")
     if routing != "DYNWAVE":
@@ -1059,12 +1118,20 @@ def read_inp(path: str | os.PathLike) -> Mine:
     path = Path(path)
     src = str(path)
     try:
-        text = path.read_text(errors="replace")
+        raw = path.read_bytes()
     except OSError as e:
         raise MineError(f"{src}: cannot read the SWMM file: {e.strerror}") from None
+    # SWMM's GUI writes files in the Windows code page: decoded as UTF-8 with
+    # replacement, 'Schächt1' and 'Schöcht1' both became one id (a duplicate)
+    try:
+        text, encoding = raw.decode("utf-8-sig"), None
+    except UnicodeDecodeError:
+        text, encoding = raw.decode("cp1252", errors="replace"), "Windows-1252"
     sections = _split_sections(text, src)
     units, elev_offsets, start, routing = _read_options(sections, src)
     ctx = _Ctx(src, sections, units, elev_offsets, start)
+    if encoding:
+        ctx.note("encoding", encoding)
     _check_sections(ctx, routing)
     curves = _read_curves(ctx)
     series = _read_timeseries(ctx)
