@@ -1300,24 +1300,32 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
     imp_dv = thr[2]
     n_nodes = len(d_old)
     t1 = t0 + dt
+    bc = net[4]
     for v in range(n_nodes):
-        if vkind[v] == FIXED:
-            continue
-        # (a node beside a wet face is an end of an active roadway, so listed: walking
-        # every dry node's faces here cost ~20 ns a node a step, most of what the dry part
-        # of a large mine cost)
-        if not in_list[v] and d_old[v] == 0.0 and vkind[v] != FREE:
-            continue
-        d = node_water_depth(v, net, eta, V, Af, mode, Q)
+        fixed = vkind[v] == FIXED
+        if fixed:
+            # a fixed-level outlet holds its water from the start: 1 m deep at every report
+            # and yet 'not reached' when it was skipped here (an outlet is a safe place)
+            d = max(bc[v] - node_z[v], 0.0)
+        else:
+            # (a node beside a wet face is an end of an active roadway, so listed: walking
+            # every dry node's faces here cost ~20 ns a node a step, most of what the dry part
+            # of a large mine cost)
+            if not in_list[v] and d_old[v] == 0.0 and vkind[v] != FREE:
+                continue
+            d = node_water_depth(v, net, eta, V, Af, mode, Q)
         if d > maxdepth[v]:
             maxdepth[v] = d
         if math.isnan(arrival[v]) and d >= arr_d:
-            arrival[v] = t0 + dt * (arr_d - d_old[v]) / (d - d_old[v]) if d > d_old[v] else t1
+            if fixed:
+                arrival[v] = t0
+            else:
+                arrival[v] = t0 + dt * (arr_d - d_old[v]) / (d - d_old[v]) if d > d_old[v] else t1
         # the two hazards separately (depth alone, depth x speed alone), and whichever first
         hd = d / imp_d
         hdv = d * node_speed(v, net, uf, Q, Af) / imp_dv
         if math.isnan(t_depth[v]) and hd >= 1.0:
-            t_depth[v] = _hazard_crossing(t0, dt, d_old[v] / imp_d, hd)
+            t_depth[v] = t0 if fixed else _hazard_crossing(t0, dt, d_old[v] / imp_d, hd)
         if math.isnan(t_dv[v]) and hdv >= 1.0:
             t_dv[v] = _hazard_crossing(t0, dt, dv_old[v], hdv)
         if math.isnan(impassable[v]):

@@ -155,3 +155,22 @@ def test_a_pool_below_a_step_at_the_far_end_does_not_drown_the_stream_above_it()
     cell = net.n_nodes                          # the roadway's one cell
     y_cell = model.V[cell] / (net.plen[net.vp0[cell]] * 3.6)
     assert model.node_depth()[0] == pytest.approx(y_cell, rel=0.02)
+
+
+def test_a_fixed_level_outlet_reads_its_own_water_in_the_hazards():
+    """An outlet held 1 m over its floor stood 1 m deep at every report, yet its hazards read
+    'not reached', 0 m deep (an outlet is a safe place to escape): it holds that water from
+    the start, so it is reached and impassable (1 m > 0.5 m) at t = 0 and 1 m deep at most."""
+    m = Mine("fixed", source="<test>")
+    m.nodes += [Node("OUT", 0.0, 0.0, 0.0, "outlet", outlet="fixed", fixed_level=1.0),
+                Node("A", 100.0, 0.0, -0.5), Node("B", 200.0, 0.0, -1.0)]
+    sec = CrossSection("rectangle", 3.0, 3.0)
+    m.roadways += [Roadway("R1", "OUT", "A", sec, manning_n=0.02), Roadway("R2", "A", "B", sec, manning_n=0.02)]
+    m.inrushes.append(Inrush("B", Hydrograph("constant", rate=0.0)))
+    res = FloodModel(m, Scenario(duration=600, report_interval=60)).run()
+    k = res.mesh.node_id.index("OUT")
+    s = res.summary
+    assert s.arrival_time[k] == 0.0 and s.impassable_time[k] == 0.0
+    assert s.max_water_depth[k] == pytest.approx(1.0, abs=1e-12)
+    # and the water it lets in floods the dip behind it
+    assert s.arrival_time[res.mesh.node_id.index("B")] > 0.0
