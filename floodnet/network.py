@@ -21,7 +21,7 @@ Every volume is a sum of *parts*, each one of:
            the full section between z_low and z_high;
 * BOX   -- a chamber of given plan area up to its roof (refuges, junction chambers),
 
-and storage nodes add their area-depth table (open above the table). Volume kinds:
+and storage nodes add their area-depth table (closed at its last row, the roof). Volume kinds:
 CELL (a roadway cell), BOX (a junction node), STORAGE, FIXED (a boundary of known
 level: not an unknown), FREE (a free outfall: outlets and shaft tops).
 

@@ -90,15 +90,17 @@ class CrossSection:
 class StorageCurve:
     """Plan area (m^2) of a storage chamber against depth above its floor (m).
 
-    Between table rows the area is linear in depth; above the last row it stays at
-    the last area (an open chamber or a shaft-like sump).
+    Between table rows the area is linear in depth; the last row is the chamber's
+    roof (``floodnet`` closes it there: water above it stands under pressure, as in a
+    full roadway), so give rows up to the roof.
     """
 
     depth: np.ndarray
     area: np.ndarray
 
     def volume(self, y: float) -> float:
-        """Stored volume (m^3) at depth ``y`` (exact for the piecewise-linear area)."""
+        """Stored volume (m^3) at depth ``y`` (exact for the piecewise-linear area); at
+        most the volume under the roof (the last row)."""
         d, a = self.depth, self.area
         if y <= d[0]:
             return 0.0
@@ -111,8 +113,6 @@ class StorageCurve:
             a0 = a[k]
             a_top = a0 + (a[k + 1] - a0) * (top - y0) / (y1 - y0)
             v += 0.5 * (a0 + a_top) * (top - y0)
-        if y > d[-1]:
-            v += a[-1] * (y - d[-1])
         return v
 
 

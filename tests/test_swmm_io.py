@@ -114,6 +114,22 @@ def test_round_trip_keeps_nodes_roadways_pumps_and_inflow_volumes(name, tmp_path
             assert _total_rate(m2.inrushes, node, t) == pytest.approx(_total_rate(m.inrushes, node, t), rel=1e-5)
 
 
+def test_a_storage_chamber_keeps_its_roof_through_swmm(tmp_path):
+    """The last row of a storage table is the chamber's roof. The export held the last area
+    up to the head room, so SWMM's chamber, and the mine read back, were open above it (a
+    refuge's first water 8 min later). Now SWMM's max depth is the roof, with a surcharge
+    depth above it, and the table reads back row for row."""
+    m = mines.load("demo")
+    p = tmp_path / "demo.inp"
+    write_inp(m, p, duration_s=DURATION)
+    back = _read_strict(p)
+    for n in (n for n in m.nodes if n.kind == "storage"):
+        b = back.node(n.id)
+        assert np.array_equal(b.storage.depth, n.storage.depth) and np.array_equal(b.storage.area, n.storage.area)
+        line = next(ln.split() for ln in p.read_text().splitlines() if ln.split()[:1] == [n.id] and "TABULAR" in ln)
+        assert float(line[2]) == n.storage.depth[-1] and float(line[6]) > 0.0     # max depth, surcharge depth
+
+
 def test_pump_out_of_the_mine_round_trips_through_a_tagged_discharge_outfall(tmp_path):
     """A pump with no delivery node is written as a pump into an added outfall at the
     mine's highest node floor (where floodnet measures its lift to), and comes back as a

@@ -1412,9 +1412,9 @@ def write_inp(mine: Mine, path: str | os.PathLike, *, max_conduit_length: float 
       junction or refuge with a plan ``area`` (a chamber; SWMM junctions have no area of
       their own) -> TABULAR [STORAGE] of that area up to its crown, closed there: above
       the crown the area drops to SWMM's minimum nodal area (12.566 ft^2), as for any
-      surcharged SWMM junction. Storage nodes -> TABULAR storage with their curve, plus
-      a row at the max depth holding the last area (SWMM would extrapolate the last
-      slope). Outlets -> FREE or FIXED outfalls; a shaft top -> a FREE outfall (the
+      surcharged SWMM junction. Storage nodes -> TABULAR storage with their curve up to
+      its last row, their roof: the max depth, with a surcharge depth up to the same
+      head room. Outlets -> FREE or FIXED outfalls; a shaft top -> a FREE outfall (the
       mouth of the shaft is a free boundary, as in floodnet). Kinds SWMM lacks are kept
       in [TAGS] as ``mineflood:<kind>``; outlets' and shaft tops' plan areas are not
       written (they are free boundaries).
@@ -1483,15 +1483,17 @@ def write_inp(mine: Mine, path: str | os.PathLike, *, max_conduit_length: float 
             if n.kind == "shaft_top":
                 tags.append(f"Node {n.id} {TAG_PREFIX}shaft_top")
         elif n.kind == "storage":
+            # the chamber's roof is its table's last row (floodnet closes it there): SWMM's
+            # max depth, with a surcharge depth up to the head room, as for a junction.
+            # Holding the last area up to the head room instead made SWMM's chamber, and
+            # the mine read back from this file, open above its roof (a forecast 8-28 min
+            # later at a refuge behind a sump)
             d, a = list(map(float, n.storage.depth)), list(map(float, n.storage.area))
-            full = max(head_room - n.z, d[-1])
-            if full > d[-1]:
-                d.append(full)
-                a.append(a[-1])
+            sur = max(head_room - n.z - d[-1], 0.0)
             cname = f"mf_storage_{len(stor) + 1}"
             curves_out += [f"{cname} Storage {_f(d[0])} {_f(a[0])}"] + [f"{cname} {_f(x)} {_f(y)}"
                                                                          for x, y in zip(d[1:], a[1:])]
-            stor.append(f"{n.id} {_f(n.z)} {_f(full)} 0 TABULAR {cname} 0 0")
+            stor.append(f"{n.id} {_f(n.z)} {_f(d[-1])} 0 TABULAR {cname} {_f(sur)} 0")
         elif n.area is not None:
             crown = ymax if ymax > 0 else _DEFAULT_CROWN
             full = max(head_room - n.z, crown + 2 * _CHAMBER_ROOF)
