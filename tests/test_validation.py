@@ -172,21 +172,16 @@ def test_disconnected_network_is_a_warning_listing_the_components(tmp_path):
                  "join them with a roadway")
 
 
-def test_inrush_at_a_missing_node(tmp_path):
-    text = BASE + '\n[[inrush]]\nnode = "Q"\nkind = "constant"\nrate = 1.0\n'
+@pytest.mark.parametrize("node, fragments", [
+    ("Q", ["inrush", "'Q' is not in the mine", "name an existing node"]),
+    # an outlet holds no water: an inrush there was dropped (0 m3 in, every place 'not reached')
+    ("B", ["'B' is an outlet", "leave the mine unseen", "A (by roadway R1)"]),
+])
+def test_an_inrush_where_no_water_can_enter_is_refused(tmp_path, node, fragments):
+    text = BASE + f'\n[[inrush]]\nnode = "{node}"\nkind = "constant"\nrate = 1.0\n'
     path = write(tmp_path, text)
     msg = problems(path)
-    assert_names(msg, path, loc(path, text, 'node = "Q"'), "inrush", "'Q' is not in the mine",
-                 "name an existing node")
-
-
-def test_an_inrush_at_an_outlet_is_refused_naming_the_node_inside(tmp_path):
-    """An outlet holds no water: an inrush there was dropped (0 m3 in, every place 'not reached')."""
-    text = BASE + '\n[[inrush]]\nnode = "B"\nkind = "constant"\nrate = 1.0\n'
-    path = write(tmp_path, text)
-    msg = problems(path)
-    assert_names(msg, path, loc(path, text, 'node = "B"'), "'B' is an outlet", "leave the mine unseen",
-                 "A (by roadway R1)")
+    assert_names(msg, path, loc(path, text, f'node = "{node}"'), *fragments)
 
 
 def test_storage_table_that_does_not_increase(tmp_path):
