@@ -1352,11 +1352,47 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
             if min(eta[r_from[rd]], eta[r_to[rd]]) >= net[1][2][f0] + net[1][8][f0]:
                 filled[rd] = t1
         elif math.isnan(filled[rd]):
+            if _end_over_crown(rd, net, eta, V):
+                filled[rd] = t1
+                continue
             c0 = r_cell0[rd]
             for i in range(c0, c0 + n):
                 if V[i] >= vfull[i] * (1.0 - 1e-9):
                     filled[rd] = t1
                     break
+
+
+@jit
+def _end_level(v, net, eta, V):
+    """The water level (m) a roadway's end meets at node v: a fixed outlet's level, an
+    unknown node's level where it holds water; -inf at a free outfall or a dry node."""
+    vkind = net[0][0]
+    if vkind[v] == FIXED:
+        return net[4][v]
+    if vkind[v] == FREE or not V[v] > 0.0:
+        return -math.inf
+    return eta[v]
+
+
+@jit
+def _end_over_crown(rd, net, eta, V):
+    """True when the water at one of roadway rd's end nodes stands over the roadway's crown
+    at that end: its mouth is closed to the roof. Its cells alone said so only once a whole
+    cell was full, i.e. the level over the crown at the cell's far edge: on a 3.6 % drift
+    rising from a flooded junction that was 1 m over the crown at the junction at 20 m
+    cells (filled 12,808 s at 20 m, 10,778 s at 2.5 m). Not for shafts, whose 'crown' at an
+    end is no roof."""
+    (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
+    (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
+    f0 = r_face0[rd]
+    n = r_ncell[rd]
+    if fkind[f0] == FACE_SHAFT:
+        return False
+    # the faces lie half a segment in from the ends, one segment apart, on a straight bed
+    z_from = fz[f0] - 0.5 * (fz[f0 + 1] - fz[f0])
+    z_to = fz[f0 + n] + 0.5 * (fz[f0 + n] - fz[f0 + n - 1])
+    return (_end_level(r_from[rd], net, eta, V) >= z_from + fh[f0]
+            or _end_level(r_to[rd], net, eta, V) >= z_to + fh[f0 + n])
 
 
 @jit

@@ -174,3 +174,27 @@ def test_a_fixed_level_outlet_reads_its_own_water_in_the_hazards():
     assert s.max_water_depth[k] == pytest.approx(1.0, abs=1e-12)
     # and the water it lets in floods the dip behind it
     assert s.arrival_time[res.mesh.node_id.index("B")] > 0.0
+
+
+def test_a_drift_is_filled_to_the_roof_when_the_water_closes_its_mouth_at_any_cell_size():
+    """A drift rising 3.6 % from a flooding junction to a dead end is closed to the roof once
+    the junction's level passes the drift's crown there. Read from its cells alone that came
+    when a whole cell was full, the level over the crown at the cell's far edge: 1 m over it
+    at 20 m cells (the demo's refuge drift filled at 12,808 s at 20 m cells, 10,778 s at
+    2.5 m; with its mouth, 10,408 / 10,392 s)."""
+    m = Mine("drift", source="<test>")
+    m.nodes += [Node("J", 0.0, 0.0, 0.0), Node("E", 94.0, 0.0, 3.4)]
+    m.roadways.append(Roadway("D", "J", "E", RECT, manning_n=N_ROCK))
+    m.inrushes.append(Inrush("J", Hydrograph("constant", rate=1.0)))
+    times = {}
+    for dx in (20.0, 5.0):
+        model = FloodModel(m, Scenario(duration=900, report_interval=5), Settings(dx=dx))
+        res = model.run()
+        t_f = float(res.summary.filled_time[0])
+        level = res.series("node_level")[:, res.mesh.node_id.index("J")]
+        k = int(np.searchsorted(res.times, t_f))
+        # the 3 m crown at J passed within the step that set the time (5 s reports; the level
+        # rises ~1 cm per second here)
+        assert level[k - 1] < RECT.height <= level[k] + 1e-9, (dx, t_f, level[k - 1], level[k])
+        times[dx] = t_f
+    assert times[20.0] == pytest.approx(times[5.0], rel=0.02)
