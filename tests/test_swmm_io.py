@@ -333,6 +333,22 @@ def test_a_byte_order_mark_and_a_windows_code_page_are_read_as_swmm_reads_them(t
     assert [n.id for n in m.nodes][:2] == ["Schächt1", "Schöcht1"]
 
 
+def test_dashed_dates_and_stale_coordinates_are_read_as_swmm_reads_them(tmp_path):
+    """SWMM reads 01-01-2020 as 1 January (M-D-Y) and skips a [COORDINATES] line of a node
+    it does not have; both were refused here."""
+    p = tmp_path / "dash.inp"
+    p.write_text("[OPTIONS]\nFLOW_UNITS CMS\nFLOW_ROUTING DYNWAVE\nSTART_DATE 01-01-2020\nSTART_TIME 00:00\n"
+                 "[JUNCTIONS]\nA 10 2\n[OUTFALLS]\nB 9 FREE\n[CONDUITS]\nC A B 100 0.02 0 0\n"
+                 "[XSECTIONS]\nC CIRCULAR 1 0 0 0\n[INFLOWS]\nA FLOW TS\n"
+                 "[TIMESERIES]\nTS 01-01-2020 01:00 1.0\nTS 01-01-2020 02:00 2.0\n"
+                 "[COORDINATES]\nA 0 0\nB 100 0\nGONE 50 50\n")
+    with pytest.warns(SwmmImportWarning, match=r"GONE \(line 22\)"):
+        m = read_inp(p)
+    h = m.inrushes[0].hydrograph
+    # 1 and 2 m3/s at 1:00 and 2:00 on the start day; nothing before the series begins
+    assert (h.q(1800.0), h.q(5400.0), h.q(7200.0)) == pytest.approx((0.0, 1.5, 2.0), rel=REL)
+
+
 def test_parabolic_storage_is_read_by_swmms_keyword(tmp_path):
     """SWMM's keyword is PARABOLIC (it refuses PARABOLOID, which this reader asked for):
     a paraboloid 10 m long, 6 m wide, 4 m high has A = pi (5)(3)/4 d, linear, volume pi 15/8 D^2."""

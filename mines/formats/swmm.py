@@ -65,7 +65,8 @@ Import mapping (``read_inp``)
   kept); a baseline becomes a separate "constant" inrush. ``[DWF]`` FLOW without time
   patterns -> a constant inrush. Patterns, external time-series files and negative
   inflows are refused.
-* ``[COORDINATES]`` -> x, y. Nodes without coordinates get a seeded
+* ``[COORDINATES]`` -> x, y (a line for a node the file does not define is skipped with
+  a warning, as SWMM skips it). Nodes without coordinates get a seeded
   ``networkx.spring_layout`` position (a warning lists them); conduit lengths still come
   from the file.
 * Weirs, orifices, outlets, dividers and street inlets are refused (no counterpart);
@@ -320,6 +321,7 @@ _NOTE_TEXT = {
     "rdii": "RDII inflows are ignored",
     "controls": "[CONTROLS] rules are ignored (pumps follow their startup/shutoff depths only)",
     "unknown_section": "unknown sections were ignored",
+    "orphan_coords": "[COORDINATES] lines for nodes the file does not define were skipped, as SWMM does",
     "encoding": "the file is not UTF-8; it was read in the Windows code page SWMM writes (check non-ASCII ids)",
     "use_file": "[FILES] USE lines name SWMM interface files, which mineflood does not read: the inflows of "
                 "USE INFLOWS / RUNOFF / RDII / RAINFALL are left out, and a USE HOTSTART state is not taken "
@@ -340,12 +342,13 @@ _MONTHS = {m: k for k, m in enumerate(("JAN", "FEB", "MAR", "APR", "MAY", "JUN",
 
 
 def _parse_date(tok: str) -> datetime | None:
-    """SWMM dates: M/D/Y (default), Y-M-D, MMM-DD-YYYY; None when ``tok`` is not a date."""
-    m = re.fullmatch(r"(\d{1,2})/(\d{1,2})/(\d{2,4})", tok)
+    """SWMM dates: M/D/Y (default, also M-D-Y as SWMM reads it), Y-M-D, MMM-DD-YYYY;
+    None when ``tok`` is not a date."""
+    m = re.fullmatch(r"(\d{1,2})([/-])(\d{1,2})\2(\d{2,4})", tok)
     try:
         if m:
-            y = int(m.group(3))
-            return datetime(y + 2000 if y < 100 else y, int(m.group(1)), int(m.group(2)))
+            y = int(m.group(4))
+            return datetime(y + 2000 if y < 100 else y, int(m.group(1)), int(m.group(3)))
         m = re.fullmatch(r"(\d{4})-(\d{1,2})-(\d{1,2})", tok)
         if m:
             return datetime(int(m.group(1)), int(m.group(2)), int(m.group(3)))
@@ -1012,7 +1015,9 @@ def _read_coordinates(ctx: _Ctx, node_recs: dict[str, _NodeRec]) -> dict[str, tu
         ctx.need("COORDINATES", row, "node", 3, "Node X Y")
         nid = row.toks[0]
         if nid not in node_recs:
-            raise ctx.error("COORDINATES", row, "node", nid, "the node is not defined; define it or remove the line")
+            # SWMM skips them too (a model edited in its GUI keeps a deleted node's line)
+            ctx.note("orphan_coords", f"{nid} (line {row.line})")
+            continue
         raw[nid] = (ctx.num("COORDINATES", row, "node", nid, 1, "x"), ctx.num("COORDINATES", row, "node", nid, 2, "y"))
     units = None
     for row in ctx.sections.get("MAP", []):
