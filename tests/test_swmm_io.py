@@ -178,8 +178,11 @@ def test_several_time_varying_inrushes_at_one_node_merge_into_one_exact_series(t
 def test_us_units_file_converts_lengths_areas_flows_and_times_to_si():
     """A hand-written CFS file with ELEVATION offsets: every length ft -> m, area
     ft^2 -> m^2, flow cfs -> m^3/s, H:MM and dated times -> s from START; to 1e-12."""
-    with pytest.warns(SwmmImportWarning, match="TRAPEZOIDAL is open-topped"):
+    with pytest.warns(SwmmImportWarning) as caught:
         m = read_inp(DATA / "swmm_us_units.inp")
+    said = " ".join(str(w.message) for w in caught)
+    # C2's slopes 1 and 2: its symmetric stand-in has shorter walls (less friction)
+    assert "TRAPEZOIDAL is open-topped" in said and "unequal side slopes" in said and "C2 (1, 2)" in said
     assert mines.validate(m).errors == []
     cfs = FT ** 3
     n = {x.id: x for x in m.nodes}

@@ -321,6 +321,9 @@ _NOTE_TEXT = {
     "rdii": "RDII inflows are ignored",
     "controls": "[CONTROLS] rules are ignored (pumps follow their startup/shutoff depths only)",
     "unknown_section": "unknown sections were ignored",
+    "trapezoid_slopes": "TRAPEZOIDAL sections with unequal side slopes become the symmetric trapezoid of the "
+                        "same widths and areas, whose walls are shorter: less friction (7 % more full flow for "
+                        "slopes 0 and 4 at height 2, width 3)",
     "orphan_coords": "[COORDINATES] lines for nodes the file does not define were skipped, as SWMM does",
     "encoding": "the file is not UTF-8; it was read in the Windows code page SWMM writes (check non-ASCII ids)",
     "use_file": "[FILES] USE lines name SWMM interface files, which mineflood does not read: the inflows of "
@@ -732,8 +735,11 @@ def _section_from_xsect(ctx: _Ctx, row: _Row, curves: dict[str, _Curve]) -> tupl
         s1 = ctx.num("XSECTIONS", row, "conduit", lid, 4, "geom3 (left side slope)", nonneg=True)
         s2 = ctx.num("XSECTIONS", row, "conduit", lid, 5, "geom4 (right side slope)", nonneg=True)
         ctx.note("trapezoidal", lid)
+        if s1 != s2:
+            ctx.note("trapezoid_slopes", f"{lid} ({s1:g}, {s2:g})")
         # width at depth y is b + (s1 + s2) y for any pair of slopes: the symmetric
-        # mineflood trapezoid with the same top width has the same widths and areas
+        # mineflood trapezoid with the same top width has the same widths and areas (and,
+        # with unequal slopes, shorter walls: less friction)
         return CrossSection("trapezoid", b, g1, top_width=b + (s1 + s2) * g1), barrels
     if shape == "MODBASKETHANDLE":
         w = ctx.num("XSECTIONS", row, "conduit", lid, 3, "geom2 (width)", positive=True) * L
