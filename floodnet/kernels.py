@@ -1294,7 +1294,7 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
     node_z = net[5]
     (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
     (V, eta, Q, Af, uf, mode, sgnf, cf, df, r_active, node_src, node_uin) = st
-    (d_old, arrival, impassable, maxdepth, filled, maxq, vfull, t_depth, t_dv, dv_old) = hz
+    (d_old, arrival, impassable, maxdepth, filled, maxq, vfull, t_depth, t_dv, dv_old, crown_end) = hz
     arr_d = thr[0]
     imp_d = thr[1]
     imp_dv = thr[2]
@@ -1348,13 +1348,15 @@ def update_hazards(t0, dt, net, st, hz, thr, in_list):
         qm = abs(0.5 * (Q[f0 + n // 2] + Q[f0 + (n + 1) // 2]))
         if qm > maxq[rd]:
             maxq[rd] = qm
-        if math.isnan(filled[rd]) and n == 0:
+        if not math.isnan(filled[rd]):
+            continue
+        if _end_over_crown(rd, net, eta, V, crown_end):
+            filled[rd] = t1
+        elif n == 0:
+            # a shaft of one segment: both ends over the crown at its one face
             if min(eta[r_from[rd]], eta[r_to[rd]]) >= net[1][2][f0] + net[1][8][f0]:
                 filled[rd] = t1
-        elif math.isnan(filled[rd]):
-            if _end_over_crown(rd, net, eta, V):
-                filled[rd] = t1
-                continue
+        else:
             c0 = r_cell0[rd]
             for i in range(c0, c0 + n):
                 if V[i] >= vfull[i] * (1.0 - 1e-9):
@@ -1375,24 +1377,20 @@ def _end_level(v, net, eta, V):
 
 
 @jit
-def _end_over_crown(rd, net, eta, V):
+def _end_over_crown(rd, net, eta, V, crown_end):
     """True when the water at one of roadway rd's end nodes stands over the roadway's crown
-    at that end: its mouth is closed to the roof. Its cells alone said so only once a whole
-    cell was full, i.e. the level over the crown at the cell's far edge: on a 3.6 % drift
-    rising from a flooded junction that was 1 m over the crown at the junction at 20 m
-    cells (filled 12,808 s at 20 m, 10,778 s at 2.5 m). Not for shafts, whose 'crown' at an
-    end is no roof."""
-    (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
+    at that end (``crown_end[rd]``: from, to): its mouth is closed to the roof. Its cells
+    alone said so only once a whole cell was full, i.e. the level over the crown at the
+    cell's far edge: on a 3.6 % drift rising from a flooded junction that was 1 m over the
+    crown at the junction at 20 m cells (filled 12,808 s at 20 m, 10,778 s at 2.5 m); a
+    roadway of one segment needed both ends over the crown at its middle. Not for shafts,
+    whose 'crown' at an end is no roof."""
+    fkind = net[1][4]
     (r_cell0, r_ncell, r_face0, r_from, r_to) = net[2]
-    f0 = r_face0[rd]
-    n = r_ncell[rd]
-    if fkind[f0] == FACE_SHAFT:
+    if fkind[r_face0[rd]] == FACE_SHAFT:
         return False
-    # the faces lie half a segment in from the ends, one segment apart, on a straight bed
-    z_from = fz[f0] - 0.5 * (fz[f0 + 1] - fz[f0])
-    z_to = fz[f0 + n] + 0.5 * (fz[f0 + n] - fz[f0 + n - 1])
-    return (_end_level(r_from[rd], net, eta, V) >= z_from + fh[f0]
-            or _end_level(r_to[rd], net, eta, V) >= z_to + fh[f0 + n])
+    return (_end_level(r_from[rd], net, eta, V) >= crown_end[rd, 0]
+            or _end_level(r_to[rd], net, eta, V) >= crown_end[rd, 1])
 
 
 @jit

@@ -107,7 +107,10 @@ class Scenario:
                             f"{self.impassable_depth:g} m: water must arrive before it can make a place "
                             f"impassable; give an arrival depth at or below the impassable depth")
         ids = set(n.id for n in mine.nodes)
-        for i in self.inrushes or []:
+        # the inrushes the run uses: the mine's own unless the scenario gives its own (a
+        # mine read without validation, e.g. a SWMM file, went unchecked)
+        used = self.inrushes if self.inrushes is not None else mine.inrushes
+        for i in used:
             if i.node not in ids:
                 raise MineError(f"{mine.source}: inrush node {i.node!r} is not in the mine; name an existing node")
             why = boundary_inrush_problem(mine, i.node)
@@ -240,8 +243,13 @@ class FloodModel:
                               st.newton_tol, st.dt_min, float(LIMITERS.index(st.limiter))])
         self._acc = np.zeros(9)  # Kahan sums (inflow, outflow, clipped); Newton and CG iterations; cold restarts
         self._thr = np.array([sc.arrival_depth, sc.impassable_depth, sc.impassable_depth_velocity])
+        # each roadway's crown (m) at its from and to ends: the water closes its mouth there
+        crown_end = np.array([[mine.nodes[idx[r.from_node]].z + r.offset_from + net.r_crown[k],
+                               mine.nodes[idx[r.to_node]].z + r.offset_to + net.r_crown[k]]
+                              for k, r in enumerate(mine.roadways)], dtype=np.float64).reshape(nr, 2)
         self._hz = (np.zeros(nn), np.full(nn, np.nan), np.full(nn, np.nan), np.zeros(nn),
-                    np.full(nr, np.nan), np.zeros(nr), net.vfull, np.full(nn, np.nan), np.full(nn, np.nan), np.zeros(nn))
+                    np.full(nr, np.nan), np.zeros(nr), net.vfull, np.full(nn, np.nan), np.full(nn, np.nan), np.zeros(nn),
+                    crown_end)
         self._dt_prev = st.dt_max
         for nid, lev in sc.initial_level.items():
             self.fill_to_level(lev, around=nid)
@@ -394,7 +402,7 @@ class FloodModel:
                         outflow_volume=self.outflow_volume)
 
     def summary(self) -> Summary:
-        d_old, arrival, impassable, maxdepth, filled, maxq, _, imp_depth, imp_dv, _ = self._hz
+        d_old, arrival, impassable, maxdepth, filled, maxq, _, imp_depth, imp_dv, _, _ = self._hz
         err = self.mass_balance_error()
         scale = max(self.inflow_volume, self.storage0, 1e-300)
         sc = self.scenario

@@ -198,3 +198,18 @@ def test_a_drift_is_filled_to_the_roof_when_the_water_closes_its_mouth_at_any_ce
         assert level[k - 1] < RECT.height <= level[k] + 1e-9, (dx, t_f, level[k - 1], level[k])
         times[dx] = t_f
     assert times[20.0] == pytest.approx(times[5.0], rel=0.02)
+
+
+def test_a_short_drift_of_one_segment_is_filled_when_its_mouth_closes_as_a_longer_one_is():
+    """A 20 m drift rising 4 m from a flooding junction: with 5 m cells it was filled at
+    2,245 s, with 25 m cells (one segment, no cell) at 2,350 s, when both its ends stood
+    over its crown at its middle. The junction's level closing its mouth decides both."""
+    m = Mine("short", source="<test>")
+    m.nodes += [Node("J", 0.0, 0.0, 0.0), Node("E", 20.0, 0.0, 4.0), Node("F", 0.0, 30.0, -0.5)]
+    m.roadways += [Roadway("D", "J", "E", RECT, manning_n=N_ROCK), Roadway("G", "F", "J", RECT, manning_n=N_ROCK)]
+    m.inrushes.append(Inrush("J", Hydrograph("constant", rate=0.2)))
+    times = [float(FloodModel(m, Scenario(duration=3600, report_interval=60), Settings(dx=dx)).run()
+                   .summary.filled_time[0]) for dx in (5.0, 25.0)]
+    assert np.isfinite(times).all()
+    # one step apart at most (the steps here are a few seconds)
+    assert times[1] == pytest.approx(times[0], abs=10.0), times
