@@ -74,7 +74,7 @@ def candidate_nodes(mine, inrush: tuple[str, ...], near: str | None, within: flo
         found = _near(mine, near, within, spec)
         # outlets and shaft tops hold no water: an inrush sampled there would leave unseen
         inside = [n for n in found if mine.node(n).kind not in BOUNDARY_KINDS]
-        if not inside:
+        if not inside and not chosen:
             raise BadInput(f"--near {near} --within {within:g}: the nodes there ({', '.join(found)}) are all outlets "
                            f"or shaft tops, where an inrush would leave the mine unseen; give a larger --within "
                            f"or a point inside the mine")

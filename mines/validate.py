@@ -77,7 +77,8 @@ def boundary_inrush_problem(mine: Mine, node_id: str) -> str | None:
     node = mine.nodes[idx[node_id]]
     if node.kind not in BOUNDARY_KINDS:
         return None
-    what = "a shaft top, open to the surface" if node.kind == "shaft_top" else "an outlet"
+    what = ("a shaft top, open to the surface" if node.kind == "shaft_top" else
+            "a fixed-level outlet" if node.outlet == "fixed" else "an outlet")
     inside = []
     for r in mine.roadways:
         other = r.to_node if r.from_node == node_id else r.from_node if r.to_node == node_id else None
@@ -85,8 +86,9 @@ def boundary_inrush_problem(mine: Mine, node_id: str) -> str | None:
             inside.append(f"{other} (by roadway {r.id})")
     where = (f"the water reaches {' or '.join(inside)} first: put the inrush there" if inside else
              "put the inrush at a node inside the mine")
-    return (f"node {node_id!r} is {what}, a boundary of the network: it holds no water of its own, so an "
-            f"inrush there would leave the mine unseen; {where}")
+    held = ("its level is fixed, so whatever enters there leaves" if node.outlet == "fixed" and
+            node.kind == "outlet" else "it holds no water of its own, so an inrush there would leave the mine unseen")
+    return f"node {node_id!r} is {what}, a boundary of the network: {held}; {where}"
 
 
 def validate(mine: Mine) -> ValidationReport:

@@ -494,6 +494,17 @@ def test_a_scenario_whose_water_arrives_deeper_than_it_turns_impassable_is_refus
                                                 impassable_depth=0.5))
 
 
+def test_a_mines_own_inrush_at_an_outlet_is_refused_by_the_model_too():
+    """A mine read without validation (a SWMM file, the Python API) with its own inrush at
+    an outlet ran with 0 m3 in: the model checks the inrushes it uses, not only a scenario's."""
+    from floodnet.model import FloodModel, Scenario
+    from mines import Hydrograph, Inrush
+    m = mines.load("demo")
+    m.inrushes = [Inrush("PORTAL", Hydrograph("constant", rate=1.0))]
+    with pytest.raises(mines.MineError, match="'PORTAL' is an outlet"):
+        FloodModel(m, Scenario(duration=600, report_interval=60))
+
+
 def test_a_scenario_inrush_at_a_shaft_top_is_refused():
     """The demo's shaft top is open to the surface; water let in there was never counted."""
     from floodnet.model import FloodModel, Scenario
