@@ -117,17 +117,30 @@ def test_round_trip_keeps_nodes_roadways_pumps_and_inflow_volumes(name, tmp_path
 def test_a_storage_chamber_keeps_its_roof_through_swmm(tmp_path):
     """The last row of a storage table is the chamber's roof. The export held the last area
     up to the head room, so SWMM's chamber, and the mine read back, were open above it (a
-    refuge's first water 8 min later). Now SWMM's max depth is the roof, with a surcharge
-    depth above it, and the table reads back row for row."""
-    m = mines.load("demo")
-    p = tmp_path / "demo.inp"
+    refuge's first water 8 min later). Now SWMM's area drops to its minimum just above the
+    roof, as for a chamber junction, even under a higher roadway crown (SWMM would raise a
+    surcharged storage's full depth to it), and the table reads back row for row."""
+    from mines.formats.swmm import _MIN_SURFAREA
+    m = Mine("roof", source="<test>")
+    m.nodes += [mines.Node("S", 0.0, 0.0, 0.0, "storage",
+                           storage=mines.StorageCurve(np.array([0.0, 2.0]), np.array([100.0, 200.0]))),
+                mines.Node("OUT", 50.0, 0.0, -0.5, "outlet")]
+    m.roadways.append(mines.Roadway("R", "S", "OUT", mines.CrossSection("rectangle", 3.0, 3.0), manning_n=0.02))
+    m.inrushes.append(Inrush("S", Hydrograph("constant", rate=1.0)))
+    p = tmp_path / "roof.inp"
     write_inp(m, p, duration_s=DURATION)
-    back = _read_strict(p)
-    for n in (n for n in m.nodes if n.kind == "storage"):
-        b = back.node(n.id)
-        assert np.array_equal(b.storage.depth, n.storage.depth) and np.array_equal(b.storage.area, n.storage.area)
-        line = next(ln.split() for ln in p.read_text().splitlines() if ln.split()[:1] == [n.id] and "TABULAR" in ln)
-        assert float(line[2]) == n.storage.depth[-1] and float(line[6]) > 0.0     # max depth, surcharge depth
+    back = _read_strict(p).node("S").storage
+    assert np.array_equal(back.depth, [0.0, 2.0]) and np.array_equal(back.area, [100.0, 200.0])
+    rows = [ln.split() for ln in p.read_text().splitlines() if ln.startswith("mf_storage_1")]
+    areas = [float(r[-1]) for r in rows]
+    assert areas[:2] == [100.0, 200.0] and areas[2:] == pytest.approx([_MIN_SURFAREA] * 2, rel=REL)
+    # the demo's chambers too
+    d = mines.load("demo")
+    write_inp(d, tmp_path / "demo.inp", duration_s=DURATION)
+    b = _read_strict(tmp_path / "demo.inp")
+    for n in (n for n in d.nodes if n.kind == "storage"):
+        assert np.array_equal(b.node(n.id).storage.depth, n.storage.depth)
+        assert np.array_equal(b.node(n.id).storage.area, n.storage.area)
 
 
 def test_pump_out_of_the_mine_round_trips_through_a_tagged_discharge_outfall(tmp_path):
@@ -350,6 +363,19 @@ def test_dashed_dates_and_stale_coordinates_are_read_as_swmm_reads_them(tmp_path
     h = m.inrushes[0].hydrograph
     # 1 and 2 m3/s at 1:00 and 2:00 on the start day; nothing before the series begins
     assert (h.q(1800.0), h.q(5400.0), h.q(7200.0)) == pytest.approx((0.0, 1.5, 2.0), rel=REL)
+
+
+def test_an_inflow_at_an_outfall_is_left_out_with_a_warning(tmp_path):
+    """SWMM takes it (the water leaves at once); the mine refused an inrush at a boundary,
+    which refused the whole file even with --inrush elsewhere."""
+    p = tmp_path / "outin.inp"
+    p.write_text("[OPTIONS]\nFLOW_UNITS CMS\nFLOW_ROUTING DYNWAVE\n[JUNCTIONS]\nA 10 2\n[OUTFALLS]\nB 9 FREE\n"
+                 "[CONDUITS]\nC A B 100 0.02 0 0\n[XSECTIONS]\nC CIRCULAR 1 0 0 0\n"
+                 "[INFLOWS]\nB FLOW \"\" FLOW 1 1 0.5\nA FLOW \"\" FLOW 1 1 0.25\n[COORDINATES]\nA 0 0\nB 100 0\n")
+    with pytest.warns(SwmmImportWarning, match=r"inflows at outfalls were left out.*: B$"):
+        m = read_inp(p)
+    assert [(i.node, i.hydrograph.rate) for i in m.inrushes] == [("A", 0.25)]
+    assert mines.validate(m).errors == []
 
 
 def test_parabolic_storage_is_read_by_swmms_keyword(tmp_path):

@@ -17,7 +17,8 @@ Import mapping (``read_inp``)
   surcharge depth and ponded area have no counterpart (mine roadways are closed and
   water stands as high as the heads require) and are dropped. ``write_inp`` keeps the
   kinds SWMM lacks as ``[TAGS]`` ``Node <id> mineflood:<kind>``, read back here: a tagged
-  junction is a refuge, a tagged outfall a shaft top, a tagged storage unit a chamber
+  junction is a refuge, a tagged outfall a shaft top, a storage unit tagged storage has
+  the rows above its roof dropped, a storage unit tagged junction or refuge a chamber
   (a junction or refuge with the plan ``area`` of its first row).
 * ``[OUTFALLS]``: FREE and NORMAL -> outlet "free"; FIXED -> outlet "fixed" at the stage
   elevation; TIDAL and TIMESERIES -> outlet "free" with a warning (mineflood has no
@@ -62,7 +63,8 @@ Import mapping (``read_inp``)
 * ``[INFLOWS]`` (FLOW only) with ``[TIMESERIES]`` -> inrushes: the scaled time series
   becomes a "table" hydrograph (times as decimal hours, H:MM[:SS] or with dates, all
   converted to seconds from the simulation start; SWMM's zero outside the series is
-  kept); a baseline becomes a separate "constant" inrush. ``[DWF]`` FLOW without time
+  kept); a baseline becomes a separate "constant" inrush. An inflow at an outfall is left
+  out with a warning (its water leaves at once). ``[DWF]`` FLOW without time
   patterns -> a constant inrush. Patterns, external time-series files and negative
   inflows are refused.
 * ``[COORDINATES]`` -> x, y (a line for a node the file does not define is skipped with
@@ -73,8 +75,8 @@ Import mapping (``read_inp``)
   subcatchments/rainfall, RDII, groundwater, controls, ``[FILES]`` USE lines (interface
   inflows and hot-start states are not read: the mine starts dry) and unknown sections
   are ignored with a warning; water quality, evaporation and map decoration are ignored
-  silently. A CUSTOM cross-section line with 5 fields is refused (SWMM reads barrels from
-  field 7 and refuses it too).
+  silently. A CUSTOM cross-section line of fewer than 6 fields is refused (SWMM refuses
+  it too, and reads barrels from field 7).
 
 Every problem is a :class:`~mines.MineError` naming the file, the line, the section and
 the item, and saying what to change. Warnings are issued as :class:`SwmmImportWarning`.
@@ -324,6 +326,7 @@ _NOTE_TEXT = {
     "trapezoid_slopes": "TRAPEZOIDAL sections with unequal side slopes become the symmetric trapezoid of the "
                         "same widths and areas, whose walls are shorter: less friction (7 % more full flow for "
                         "slopes 0 and 4 at height 2, width 3)",
+    "outfall_inflow": "inflows at outfalls were left out: their water leaves the mine at once (in SWMM too)",
     "orphan_coords": "[COORDINATES] lines for nodes the file does not define were skipped, as SWMM does",
     "encoding": "the file is not UTF-8; it was read in the Windows code page SWMM writes (check non-ASCII ids)",
     "use_file": "[FILES] USE lines name SWMM interface files, which mineflood does not read: the inflows of "
@@ -704,12 +707,13 @@ def _section_from_xsect(ctx: _Ctx, row: _Row, curves: dict[str, _Curve]) -> tupl
                         f"TRAPEZOIDAL or MODBASKETHANDLE of similar area and height")
     ctx.need("XSECTIONS", row, "conduit", 6 if shape != "CUSTOM" else 4,
              "Link Shape Geom1 Geom2 Geom3 Geom4 Barrels")
-    if shape == "CUSTOM" and len(row.toks) == 5:
-        # the manual prints 'Link CUSTOM Geom1 Curve (Barrels)', but SWMM reads the barrels
-        # from field 7 and refuses five fields (its error 203); read as one barrel here
+    if shape == "CUSTOM" and len(row.toks) < 6:
+        # the manual prints 'Link CUSTOM Geom1 Curve (Barrels)', but SWMM refuses any
+        # [XSECTIONS] line of fewer than 6 fields (its error 203) and reads the barrels from
+        # field 7; a 5-field line's barrels were read as one here
         raise ctx.error("XSECTIONS", row, "conduit", lid,
-                        "a CUSTOM line with 5 fields: SWMM reads the number of barrels from field 7; write "
-                        "'Link CUSTOM Geom1 Curve 0 0 Barrels'")
+                        f"a CUSTOM line with {len(row.toks)} fields: SWMM needs 6 and reads the number of barrels "
+                        f"from field 7; write 'Link CUSTOM Geom1 Curve 0 0 Barrels'")
     g1 = ctx.num("XSECTIONS", row, "conduit", lid, 2, "geom1 (full height)", positive=True) * L
     barrels = 1
     if len(row.toks) >= 7 and row.toks[6] != "":
@@ -1173,12 +1177,23 @@ def read_inp(path: str | os.PathLike) -> Mine:
             if kind in ("junction", "refuge"):
                 # a chamber written by write_inp: its plan area up to the crown
                 rec.node.kind, rec.node.area = kind, float(storage.area[0])
+            elif kind == "storage" and len(storage.depth) >= 4:
+                # a storage chamber written by write_inp: its own rows, then its roof (the
+                # two rows of SWMM's minimum area above the last one)
+                rec.node.storage = StorageCurve(storage.depth[:-2].copy(), storage.area[:-2].copy())
             else:
                 rec.node.storage = storage
         elif rec.sec == "JUNCTIONS" and tags.get(nid) == "refuge":
             rec.node.kind = "refuge"
         elif rec.sec == "OUTFALLS" and tags.get(nid) == "shaft_top":
             rec.node.kind, rec.node.outlet = "shaft_top", "free"
+
+    # SWMM takes an inflow at an outfall (the water just leaves); a mine refuses an inrush
+    # at a boundary, which would have refused the whole file
+    at_outfall = [i for i in inrushes if recs[i.node].node.kind in ("outlet", "shaft_top")]
+    if at_outfall:
+        ctx.note("outfall_inflow", ", ".join(sorted({i.node for i in at_outfall})))
+        inrushes = [i for i in inrushes if recs[i.node].node.kind not in ("outlet", "shaft_top")]
 
     # pumps lifting out of the mine were written as a pump into a tagged outfall
     conduit_ends = {n for lr in links for n in (lr.roadways[0].from_node, lr.roadways[0].to_node)}
@@ -1424,8 +1439,8 @@ def write_inp(mine: Mine, path: str | os.PathLike, *, max_conduit_length: float 
       their own) -> TABULAR [STORAGE] of that area up to its crown, closed there: above
       the crown the area drops to SWMM's minimum nodal area (12.566 ft^2), as for any
       surcharged SWMM junction. Storage nodes -> TABULAR storage with their curve up to
-      its last row, their roof: the max depth, with a surcharge depth up to the same
-      head room. Outlets -> FREE or FIXED outfalls; a shaft top -> a FREE outfall (the
+      its last row, their roof, then SWMM's minimum area up to the same head room, tagged
+      ``mineflood:storage`` so that the reader drops the rows above the roof. Outlets -> FREE or FIXED outfalls; a shaft top -> a FREE outfall (the
       mouth of the shaft is a free boundary, as in floodnet). Kinds SWMM lacks are kept
       in [TAGS] as ``mineflood:<kind>``; outlets' and shaft tops' plan areas are not
       written (they are free boundaries).
@@ -1494,17 +1509,21 @@ def write_inp(mine: Mine, path: str | os.PathLike, *, max_conduit_length: float 
             if n.kind == "shaft_top":
                 tags.append(f"Node {n.id} {TAG_PREFIX}shaft_top")
         elif n.kind == "storage":
-            # the chamber's roof is its table's last row (floodnet closes it there): SWMM's
-            # max depth, with a surcharge depth up to the head room, as for a junction.
-            # Holding the last area up to the head room instead made SWMM's chamber, and
-            # the mine read back from this file, open above its roof (a forecast 8-28 min
-            # later at a refuge behind a sump)
+            # the chamber's roof is its table's last row (floodnet closes it there): above
+            # it the area drops to SWMM's minimum nodal area, as for a chamber junction, up
+            # to the head room. Holding the last area up there made SWMM's chamber, and the
+            # mine read back from this file, open above its roof (a forecast 8-28 min later
+            # at a refuge behind a sump); a surcharge depth does not close it, since SWMM
+            # then raises the storage's full depth to its highest adjoining crown and
+            # extends the table there. The tag has the reader drop the rows above the roof.
             d, a = list(map(float, n.storage.depth)), list(map(float, n.storage.area))
-            sur = max(head_room - n.z - d[-1], 0.0)
+            full = max(head_room - n.z, d[-1] + 2 * _CHAMBER_ROOF)
+            rows = list(zip(d, a)) + [(d[-1] + _CHAMBER_ROOF, _MIN_SURFAREA), (full, _MIN_SURFAREA)]
             cname = f"mf_storage_{len(stor) + 1}"
-            curves_out += [f"{cname} Storage {_f(d[0])} {_f(a[0])}"] + [f"{cname} {_f(x)} {_f(y)}"
-                                                                         for x, y in zip(d[1:], a[1:])]
-            stor.append(f"{n.id} {_f(n.z)} {_f(d[-1])} 0 TABULAR {cname} {_f(sur)} 0")
+            curves_out += [f"{cname} Storage {_f(rows[0][0])} {_f(rows[0][1])}"] + [f"{cname} {_f(x)} {_f(y)}"
+                                                                                   for x, y in rows[1:]]
+            stor.append(f"{n.id} {_f(n.z)} {_f(full)} 0 TABULAR {cname} 0 0")
+            tags.append(f"Node {n.id} {TAG_PREFIX}storage")
         elif n.area is not None:
             crown = ymax if ymax > 0 else _DEFAULT_CROWN
             full = max(head_room - n.z, crown + 2 * _CHAMBER_ROOF)
