@@ -1399,6 +1399,16 @@ def advance(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc, hz, thr, m
     steps = 0
     while t < t_end - 1e-9 * max(1.0, abs(t_end)):
         status, dt, where = step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc)
+        if status == ERR_NEWTON and prm[6] != 0.0:
+            # the step again with first-order face depths, which keep the level system
+            # monotone: with the van Leer depths a wetting front in a sloping circular
+            # roadway (its top width 0 at the invert) stopped every run within seconds, at
+            # any cell size and rate (the faces' state is recomputed from Q and the levels,
+            # which a failed step leaves as they were)
+            lim = prm[6]
+            prm[6] = 0.0
+            status, dt, where = step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc)
+            prm[6] = lim
         if status != OK:
             return status, t, dt, steps, where
         if dt < prm[5] and t_end - t > prm[5]:

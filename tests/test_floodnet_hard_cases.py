@@ -45,6 +45,25 @@ def test_twenty_cubic_metres_per_second_onto_a_dry_thirty_percent_incline(limite
     assert abs(q_out - 20.0) <= 0.05 * 20.0
 
 
+@pytest.mark.parametrize("diameter, drop, q", [(4.0, 1.0, 0.5), (1.0, 10.0, 0.05), (2.0, 30.0, 5.0)])
+def test_a_sloping_circular_roadway_wetting_from_dry(limiter, diameter, drop, q):
+    """A pipe 300 m long, dry, taking an inflow to a free outlet. With the van Leer face
+    depths every such run stopped within seconds (level solver failure at the front; the
+    circle's top width is 0 at its invert), at any cell size and rate, and so did most SWMM
+    pipe networks read into mineflood; a failed step is now redone with first-order face
+    depths. The stored water agrees with the first-order run's to 5 % (the limiters differ
+    by the front's sharpness, within a few cells)."""
+    m = Mine("pipe", source="<test pipe>")
+    m.nodes += [Node("B", 0.0, 0.0, 0.0), Node("OUT", 300.0, 0.0, -drop, "outlet")]
+    m.roadways.append(Roadway("PIPE", "B", "OUT", CrossSection("circle", diameter, diameter), manning_n=0.013))
+    m.inrushes.append(Inrush("B", Hydrograph("constant", rate=q)))
+    fm, res = _run_and_check(m, 1800.0, limiter=limiter)
+    assert fm.storage_volume() > 0.0 and fm.outflow_volume > 0.0
+    ref = FloodModel(m, Scenario(duration=1800.0, report_interval=180.0), Settings(limiter="upwind"))
+    ref.run()
+    assert fm.storage_volume() == pytest.approx(ref.storage_volume(), rel=0.05)
+
+
 def test_water_falling_down_a_300_m_shaft_into_a_dry_roadway(limiter):
     m = Mine("shaft", source="<test shaft>")
     m.nodes += [Node("TOP", 0, 0, 300.0), Node("BOT", 0, 0, 0.0), Node("E", 500.0, 0, -1.0, "outlet")]
