@@ -479,6 +479,57 @@ def _face_geometry(f, net, eta, Q, ymean, limiter):
     return 1, sgn, A, Rh, T, 0.0
 
 
+@jit
+def _inrush_fill_dt(dt, dt_v, lim, s_node, node_src, net, V, is_unknown, r_closed, r_active, courant, dt_min):
+    """The step limits (s) set by inrushes filling their nodes, for the sources ``node_src``
+    booked over a step of ``dt``: returns the smaller of ``dt_v`` and those limits, and the
+    volume that set it (``lim``)."""
+    (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
+    node_ptr, node_adj = net[3]
+    vfull = net[6]
+    for k in range(len(s_node)):
+        # a dry node filled by an inrush: at most `courant` of its closed volume per step,
+        # since its faces only open once it holds water
+        v = s_node[k]
+        if node_src[v] > 0.0 and vfull[v] < 1e300:
+            rate = node_src[v] / dt
+            if courant * vfull[v] / rate < dt_v:
+                dt_v = courant * vfull[v] / rate
+                lim = v
+        # ... and while every roadway of the node is still shut, no further than the depth
+        # over the lowest roadway end at which that roadway passes the inflow as critical
+        # flow (at most FIRST_FILL of its height): roadways open at the start of a step, so
+        # what a longer step stores in the node is let go at once, a dam break. The demo's
+        # first step stored 21 m^3 in 25 s and its face roadway then ran 13.6 m^3/s for a
+        # 2 m^3/s inrush (tests/test_floodnet_hard_cases.py). Opening the roadway at the
+        # first centimetre instead starts its flow from rest with no head: 20 m^3/s into a
+        # 4 x 1 m heading then filled the node to its roof and spiked 2 m over the steady head
+        if node_src[v] > 0.0 and is_unknown[v]:
+            shut = True
+            lowest = math.inf
+            fl = -1
+            for a in range(node_ptr[v], node_ptr[v + 1]):
+                f = node_adj[a]
+                rd = froad[f]
+                if r_closed[rd]:
+                    continue
+                if r_active[rd]:
+                    shut = False
+                    break
+                if fz[f] < lowest:
+                    lowest = fz[f]
+                    fl = f
+            if shut and fl >= 0:
+                rate = node_src[v] / dt
+                yc = critical_depth(fshape[fl], fw[fl], fh[fl], ftop[fl], rate)
+                fill = min(max(yc, OPEN_DEPTH), FIRST_FILL * fh[fl])
+                room = _vol(v, lowest + H_EPS + fill, net)[0] - V[v]
+                if room > 0.0 and max(room / rate, 2.0 * dt_min) < dt_v:
+                    dt_v = max(room / rate, 2.0 * dt_min)
+                    lim = v
+    return dt_v, lim
+
+
 @nb.njit(cache=True, inline='always')
 def _add_kahan(acc, k, x):
     y = x - acc[k + 1]
@@ -689,49 +740,17 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
                 dt_v = 2.0 * courant * V[i] / outv[i]
                 lim = i
     vfull = net[6]
-    for k in range(len(s_node)):
-        # a dry node filled by an inrush: at most `courant` of its closed volume per step,
-        # since its faces only open once it holds water
-        v = s_node[k]
-        if node_src[v] > 0.0 and vfull[v] < 1e300:
-            rate = node_src[v] / dt
-            if courant * vfull[v] / rate < dt_v:
-                dt_v = courant * vfull[v] / rate
-                lim = v
-        # ... and while every roadway of the node is still shut, no further than the depth
-        # over the lowest roadway end at which that roadway passes the inflow as critical
-        # flow (at most FIRST_FILL of its height): roadways open at the start of a step, so
-        # what a longer step stores in the node is let go at once, a dam break. The demo's
-        # first step stored 21 m^3 in 25 s and its face roadway then ran 13.6 m^3/s for a
-        # 2 m^3/s inrush (tests/test_floodnet_hard_cases.py). Opening the roadway at the
-        # first centimetre instead starts its flow from rest with no head: 20 m^3/s into a
-        # 4 x 1 m heading then filled the node to its roof and spiked 2 m over the steady head
-        if node_src[v] > 0.0 and is_unknown[v]:
-            shut = True
-            lowest = math.inf
-            fl = -1
-            for a in range(node_ptr[v], node_ptr[v + 1]):
-                f = node_adj[a]
-                rd = froad[f]
-                if r_closed[rd]:
-                    continue
-                if r_active[rd]:
-                    shut = False
-                    break
-                if fz[f] < lowest:
-                    lowest = fz[f]
-                    fl = f
-            if shut and fl >= 0:
-                rate = node_src[v] / dt
-                yc = critical_depth(fshape[fl], fw[fl], fh[fl], ftop[fl], rate)
-                fill = min(max(yc, OPEN_DEPTH), FIRST_FILL * fh[fl])
-                room = _vol(v, lowest + H_EPS + fill, net)[0] - V[v]
-                if room > 0.0 and max(room / rate, 2.0 * prm[5]) < dt_v:
-                    dt_v = max(room / rate, 2.0 * prm[5])
-                    lim = v
-    if dt_v < dt:
-        # shrink the step and redo the sources for it
-        scale = dt_v / dt
+    dt_step = dt
+    dt_v, lim = _inrush_fill_dt(dt, dt_v, lim, s_node, node_src, net, V, is_unknown, r_closed, r_active, courant,
+                                prm[5])
+    # shrink the step and redo the sources for it, until what arrives in the step fits: the
+    # limits take the mean rate over the step, and a pulse that the shorter step still holds
+    # whole (100 m3 in 1 s at 600 s, against a first step of 30 s) put more than the node's
+    # closed volume into its slot for a step: a node 0.09 m deep at every report read
+    # 39,644 m deep at most
+    for _shrink in range(60):
+        if not dt_v < dt:
+            break
         dt = dt_v
         for k in range(len(s_node)):
             node_src[s_node[k]] = 0.0
@@ -739,6 +758,9 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             vol = hydrograph_volume(s_kind[k], s_rate[k], s_ramp[k], s_tau[k], s_stop[k],
                                     s_tt[s_t0[k]:s_t1[k]], s_qq[s_t0[k]:s_t1[k]], t, t + dt)
             node_src[s_node[k]] += vol
+        dt_v, lim = _inrush_fill_dt(dt, dt_v, lim, s_node, node_src, net, V, is_unknown, r_closed, r_active,
+                                    courant, prm[5])
+    if dt < dt_step:
         for kk in range(nrl):
             rd = r_list[kk]
             f0 = r_face0[rd]

@@ -64,6 +64,27 @@ def test_a_sloping_circular_roadway_wetting_from_dry(limiter, diameter, drop, q)
     assert fm.storage_volume() == pytest.approx(ref.storage_volume(), rel=0.05)
 
 
+def test_a_one_second_pulse_into_a_dry_heading_does_not_read_kilometres_deep():
+    """100 m3 in 2 s (peak 100 m3/s) after 10 dry minutes, into a 4 x 3 m heading falling
+    1 m over 300 m to an outlet. The step limit took the mean rate over a 30 s step, and the
+    shorter step it chose still held the whole pulse, which went into the node's slot: the
+    heading read 39,644 m deep at most while 0.09 m at every report. Now the step shrinks
+    until what arrives fits, and the peak depth does not depend on the report interval (to
+    5 %: where the steps fall). 20 m bounds it: the head that drives 100 m3/s out through
+    12 m2 of roadway is v^2/2g = 3.5 m over its 3 m roof, with losses."""
+    m = Mine("pulse", source="<test pulse>")
+    m.nodes += [Node("FACE", 0.0, 0.0, 1.0), Node("OUT", 300.0, 0.0, 0.0, "outlet")]
+    m.roadways.append(Roadway("DRIFT", "FACE", "OUT", RECT, manning_n=0.02))
+    m.inrushes.append(Inrush("FACE", Hydrograph("table", times=np.array([0.0, 600.0, 601.0, 602.0]),
+                                                rates=np.array([0.0, 0.0, 100.0, 0.0]))))
+    peaks = []
+    for report in (1.0, 60.0, 300.0):
+        fm, res = _run_and_check(m, 1800.0, report, limiter="van-leer")
+        peaks.append(float(res.summary.max_water_depth[res.mesh.node_id.index("FACE")]))
+    assert max(peaks) < 20.0, peaks
+    assert max(peaks) == pytest.approx(min(peaks), rel=0.05), peaks
+
+
 def test_water_falling_down_a_300_m_shaft_into_a_dry_roadway(limiter):
     m = Mine("shaft", source="<test shaft>")
     m.nodes += [Node("TOP", 0, 0, 300.0), Node("BOT", 0, 0, 0.0), Node("E", 500.0, 0, -1.0, "outlet")]
