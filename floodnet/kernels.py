@@ -649,13 +649,16 @@ def step(t, dt_prev, t_end, net, topo, st, wk, src, pmp, prm, acc):
             else:
                 uf[f] = qx / A if A > 0.0 else 0.0
                 cf[f] = qx
-                if m == 0 and fkind[f] == FACE_SHAFT:
+                if (m == 0 or m == 2) and fkind[f] == FACE_SHAFT:
                     # water rising in a shaft to a face it has not yet reached: the face
                     # opens only once the level is over it, so a step that filled the
                     # volume below past its top ran on into the volume's pressure slot
                     # (a 4 m shaft at 1 m^3/s: 922 m of head for a step, then surges of
-                    # kilometres). The step ends when the water stands 1 cm over the face.
-                    dtf = _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj)
+                    # kilometres). The step ends when the water stands 1 cm over the face;
+                    # also under an overfall (mode 2), which a rising pool drowns (a 30 s
+                    # step past the face read 1,224 m of head)
+                    dtf = _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj,
+                                         abs(qx) if m == 2 else 0.0)
                     if dtf < dt:
                         dt = dtf
                         lim = fL[f]
@@ -1713,11 +1716,13 @@ def any_open_volume(net, eta, V, is_unknown, slot_area):
 
 
 @jit
-def _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj):
+def _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj, q_over):
     """The longest step (s) after which the water rising below shaft face f stands no more
     than 1 cm over it (infinite when nothing fills towards it; at least 1e-3 s): the room
-    left below the face plus 1 cm of the volume's slot, over what flows in (its other
-    faces' last flows and, at a node, its inrush's rate now)."""
+    left below the face plus 1 cm of the volume's slot, over what flows in: its other
+    faces' last inflows (outflows not netted off: a roadway taking 0.9 m^3/s of a 2 m^3/s
+    inrush filled during the step and stopped, and the node overfilled by 27 m^3, 633 m of
+    head), at a node its inrush's rate now, and ``q_over`` pouring in over the face."""
     (fL, fR, fz, fdx, fkind, fdrop, fshape, fw, fh, ftop, fn, floss, froad) = net[1]
     vkind = net[0][0]
     vz0 = net[0][1]
@@ -1731,11 +1736,11 @@ def _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj):
     room = _vol(lo, crest + 0.01, net)[0] - V[lo]
     if not room > 0.0:
         return math.inf
-    q_in = 0.0
+    q_in = q_over
     if lo < n_nodes:
         for k in range(node_ptr[lo], node_ptr[lo + 1]):
             g = node_adj[k]
-            q_in += Q[g] if fR[g] == lo else -Q[g]
+            q_in += max(Q[g] if fR[g] == lo else -Q[g], 0.0)
         (s_node, s_kind, s_rate, s_ramp, s_tau, s_stop, s_t0, s_t1, s_tt, s_qq) = src
         for k in range(len(s_node)):
             if s_node[k] == lo:
@@ -1744,7 +1749,7 @@ def _shaft_fill_dt(f, t, net, V, Q, src, n_nodes, node_ptr, node_adj):
     else:
         for g in (f - 1, f + 1):
             if g >= 0 and g < len(fL) and (fL[g] == lo or fR[g] == lo):
-                q_in += Q[g] if fR[g] == lo else -Q[g]
+                q_in += max(Q[g] if fR[g] == lo else -Q[g], 0.0)
     if not q_in > 0.0:
         return math.inf
     return max(room / q_in, 1e-3)

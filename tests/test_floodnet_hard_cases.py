@@ -64,6 +64,23 @@ def test_a_sloping_circular_roadway_wetting_from_dry(limiter, diameter, drop, q)
     assert fm.storage_volume() == pytest.approx(ref.storage_volume(), rel=0.05)
 
 
+def test_a_shaft_foot_whose_drift_fills_during_a_step_stays_within_reach_of_the_collar():
+    """2 m3/s into the foot of a 100 m shaft with a 300 m drift beside it. The step limit at
+    the shaft's first face netted off the 0.9 m3/s the drift was taking; the drift filled in
+    that step and stopped, and the node overfilled by 27 m3 into its slot: 634 m of head at a
+    foot 100 m under the collar. Counting only inflows, the water stands at most a weir head
+    and a surge over the collar (within 1 m at the foot)."""
+    m = Mine("foot", source="<test foot>")
+    m.nodes += [Node("TOP", 0.0, 0.0, 100.0, "shaft_top"), Node("BOTTOM", 0.0, 0.0, 0.0),
+                Node("END", 300.0, 0.0, 1.0)]
+    m.roadways += [Roadway("S", "BOTTOM", "TOP", CrossSection("circle", 5.0, 5.0), manning_n=0.02),
+                   Roadway("D", "BOTTOM", "END", ARCH, manning_n=0.03)]
+    m.inrushes.append(Inrush("BOTTOM", Hydrograph("constant", rate=2.0)))
+    fm, res = _run_and_check(m, 7200.0, 600.0, limiter="van-leer")
+    assert res.summary.max_water_depth[res.mesh.node_id.index("BOTTOM")] <= 101.0
+    assert fm.outflow_volume > 0.0, "the shaft must overflow for this test to mean anything"
+
+
 def test_a_one_second_pulse_into_a_dry_heading_does_not_read_kilometres_deep():
     """100 m3 in 2 s (peak 100 m3/s) after 10 dry minutes, into a 4 x 3 m heading falling
     1 m over 300 m to an outlet. The step limit took the mean rate over a 30 s step, and the
