@@ -125,6 +125,12 @@ class Scenario:
 
 
 
+#: m over the mine's highest roof beyond which a head is named as not a forecast
+#: (surge_warnings): a full roadway can carry an inflow under a real head (20 m^3/s
+#: through a 4 x 1 m roadway 100 m long: 11 m over its roof), but not hundreds of metres
+SURGE_MARGIN_M = 100.0
+
+
 class FloodModel:
     """A network flood model of one mine under one scenario."""
 
@@ -416,7 +422,7 @@ class FloodModel:
                               "confined": None if self._confined is None else dict(self._confined),
                               "confined_parts": [dict(c, part=label) for (label, _, _), c
                                                  in zip(self._closed, self._part_confined) if c is not None],
-                              "warnings": self.confinement_warnings(),
+                              "warnings": self.confinement_warnings() + self.surge_warnings(),
                               "newton_iterations": int(self._acc[6]), "cg_iterations": int(self._acc[7]),
                               "newton_cold_restarts": int(self._acc[8])})
 
@@ -648,6 +654,35 @@ class FloodModel:
                                               "Join it to the rest of the mine if a roadway does, give it its way "
                                               "out, or an inrush that stops"))
         return [w for w in out if w]
+
+    def surge_warnings(self) -> list[str]:
+        """A warning when the water's head at some node stood more than ``SURGE_MARGIN_M``
+        over the mine's highest roof, the whole mine not being forced full: that is the head
+        needed to push an inflow the roadways cannot carry through them, or a surge held in
+        their elastic storage after a step they could not pass; either way the depths there
+        are not a forecast (1,000 m3/s into the demo read 1,705 m without a word)."""
+        from mines.measures import highest_roof
+        # water forced into a mine full everywhere has its own warning
+        if self.inflow_volume <= 0.0 or self.confinement_warnings():
+            return []
+        roof = highest_roof(self.mine)
+        z = np.array([n.z for n in self.mine.nodes], dtype=np.float64)
+        level = z + self._hz[3]
+        over = level - roof
+        k = int(np.argmax(over))
+        if not over[k] > SURGE_MARGIN_M:
+            return []
+        others = int(np.count_nonzero(over > SURGE_MARGIN_M)) - 1
+        nid = self.mine.nodes[k].id
+        return [f"{self.mine.source}: the water's head at {nid} reached {level[k]:,.1f} m ({self._hz[3][k]:,.1f} m "
+                f"over its floor), {over[k]:,.1f} m over the mine's highest roof ({roof:,.1f} m)"
+                + (f", and over it by more than {SURGE_MARGIN_M:g} m at {others} other node{'s' if others > 1 else ''}"
+                   if others > 0 else "")
+                + ": the roadways there ran full, and a head that high is what it would take to push an inflow "
+                "they cannot carry through them, or a pressure surge held in their small elastic storage (wave "
+                f"speed {self.settings.celerity:g} m/s) after a time step they could not pass; no mine's rock and no "
+                "real inrush hold it, so the depths there are not a forecast. Check the inflow's rate and units, "
+                "or run with a smaller --dx"]
 
     def confinement_warning(self) -> str | None:
         """The first of ``confinement_warnings`` (the whole mine's if any), or None."""

@@ -192,3 +192,20 @@ def test_water_forced_into_a_full_closed_part_beside_an_open_mine_is_reported():
     assert "closed part of 2 nodes (A, B)" in w and "not a forecast" in w
     # the part's highest roof, not the mine's: the heading's 3 m roof
     assert "highest roof is at 3.0 m" in w
+
+
+def test_a_surge_far_over_every_roof_of_an_open_mine_is_named_as_such():
+    """1,000 m3 in about a second into the demo, which is open to the surface: the head at
+    the inrush node reached 1,705 m over its floor without a word, 1,489 m over the mine's
+    highest roof. No water stands there; it is a surge held in the slot, and the summary now
+    says so (past 100 m over every roof; a roadway running full to its outlet under 11 m of
+    head is not flagged, the test above). The demo's own 2 m3/s forecast has no such warning."""
+    import mines
+    m = mines.load("demo")
+    node = m.inrushes[0].node
+    surge = FloodModel(m, Scenario(duration=1800, report_interval=600,
+                                   inrushes=[Inrush(node, Hydrograph("decay", rate=1000.0, tau=1.0))]))
+    words = surge.run().summary.extra["warnings"]
+    assert any("DH1300E3_1" in w and "pressure surge" in w and "not a forecast" in w for w in words), words
+    calm = FloodModel(m, Scenario(duration=6 * 3600, report_interval=1800))
+    assert not any("pressure surge" in w for w in calm.run().summary.extra["warnings"])
