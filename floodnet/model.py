@@ -422,7 +422,7 @@ class FloodModel:
                               "confined": None if self._confined is None else dict(self._confined),
                               "confined_parts": [dict(c, part=label) for (label, _, _), c
                                                  in zip(self._closed, self._part_confined) if c is not None],
-                              "warnings": self.confinement_warnings() + self.surge_warnings(),
+                              "warnings": self.confinement_warnings() or self.surge_warnings(),
                               "newton_iterations": int(self._acc[6]), "cg_iterations": int(self._acc[7]),
                               "newton_cold_restarts": int(self._acc[8])})
 
@@ -657,13 +657,13 @@ class FloodModel:
 
     def surge_warnings(self) -> list[str]:
         """A warning when the water's head at some node stood more than ``SURGE_MARGIN_M``
-        over the mine's highest roof, the whole mine not being forced full: that is the head
+        over the mine's highest roof (``summary`` gives it only where no confinement warning
+        says why the levels rose, which has its own text): that is the head
         needed to push an inflow the roadways cannot carry through them, or a surge held in
         their elastic storage after a step they could not pass; either way the depths there
         are not a forecast (1,000 m3/s into the demo read 1,705 m without a word)."""
         from mines.measures import highest_roof
-        # water forced into a mine full everywhere has its own warning
-        if self.inflow_volume <= 0.0 or self.confinement_warnings():
+        if self.inflow_volume <= 0.0:
             return []
         roof = highest_roof(self.mine)
         z = np.array([n.z for n in self.mine.nodes], dtype=np.float64)
