@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numba
 from numba import njit, prange
 
 
@@ -247,23 +248,48 @@ def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, rea
     entries, and returns its length (the entries past ``cap`` are counted, not
     written); shared with the CUDA backend."""
     fixed = kind[i] == 1
-    cx, cy, cz = cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], lo, inv_cell, nx, ny, nz)
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    cx, cy, cz = cell_coords(xi, yi, zi, lo, inv_cell, nx, ny, nz)
     x0 = max(cx - reach, 0)
     x1 = min(cx + reach, nx - 1)
     c = 0
     for zz in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
         for yy in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
             base = nx * (yy + ny * zz)
-            for j in range(cell_start[base + x0], cell_start[base + x1 + 1]):
-                if j == i or (fixed and kind[j] == 1):
-                    continue
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                dz = pos[i, 2] - pos[j, 2]
-                if dx * dx + dy * dy + dz * dz < r2max:
-                    if c < cap:
-                        nbr[k0 + c] = j
-                    c += 1
+            j0 = cell_start[base + x0]
+            j1 = cell_start[base + x1 + 1]
+            # A moving particle's candidates are tested without a branch on the
+            # distance: within a cell the particles are in no order, so the branch is
+            # unpredictable at the edge of the sphere (the walk: 1.45x, 3D dam break,
+            # 74k particles).  Every candidate is written at the next free place,
+            # which is taken only by a neighbour -- so only where the whole row fits
+            # below ``cap`` (the slab's rows always do), else the branching form.
+            if cap == 0 and not fixed:
+                for j in range(j0, j1):
+                    dx = xi - pos[j, 0]
+                    dy = yi - pos[j, 1]
+                    dz = zi - pos[j, 2]
+                    c += (dx * dx + dy * dy + dz * dz < r2max) & (j != i)
+            elif fixed or c + (j1 - j0) > cap:
+                for j in range(j0, j1):
+                    if j == i or (fixed and kind[j] == 1):
+                        continue
+                    dx = xi - pos[j, 0]
+                    dy = yi - pos[j, 1]
+                    dz = zi - pos[j, 2]
+                    if dx * dx + dy * dy + dz * dz < r2max:
+                        if c < cap:
+                            nbr[k0 + c] = j
+                        c += 1
+            else:
+                for j in range(j0, j1):
+                    dx = xi - pos[j, 0]
+                    dy = yi - pos[j, 1]
+                    dz = zi - pos[j, 2]
+                    nbr[k0 + c] = j
+                    c += (dx * dx + dy * dy + dz * dz < r2max) & (j != i)
     return c
 
 
@@ -291,36 +317,52 @@ def _fill_pairs(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, 
                       off[ii + 1] - off[ii], nbr)
 
 
-@njit(cache=True, _nrt=False)
-def _count_walls(kind, moving, moff, mnbr, cnt):
-    """cnt[w] += 1 for each moving particle in whose list wall particle w is."""
-    for ii in range(moving.shape[0]):
-        for k in range(moff[ii], moff[ii + 1]):
-            j = mnbr[k]
-            if kind[j] == 1:
-                cnt[j] += 1
+@njit(cache=True, parallel=True, _nrt=False)
+def _count_walls(kind, mstart, mcnt, mnbr, bounds, cntc):
+    """``cntc[c, w]``: in how many lists of chunk ``c``'s moving particles
+    (``bounds[c]:bounds[c+1]``) wall particle ``w`` is.  Moving particle ``ii``'s list
+    is ``mnbr[mstart[ii]:mstart[ii] + mcnt[ii]]``.  A row per chunk, so the chunks
+    count in parallel without atomics."""
+    for c in prange(bounds.shape[0] - 1):
+        for w in range(cntc.shape[1]):
+            cntc[c, w] = 0
+        for ii in range(bounds[c], bounds[c + 1]):
+            for k in range(mstart[ii], mstart[ii] + mcnt[ii]):
+                j = mnbr[k]
+                if kind[j] == 1:
+                    cntc[c, j] += 1
 
 
 @njit(cache=True, parallel=True, _nrt=False)
-def _place_moving(moving, moff, mnbr, off, nbr):
-    for ii in prange(moving.shape[0]):
-        o = off[moving[ii]] - moff[ii]
-        for k in range(moff[ii], moff[ii + 1]):
-            nbr[o + k] = mnbr[k]
+def _wall_starts(kind, off, cntc):
+    """Turns ``cntc[c, w]`` into where chunk ``c``'s entries of wall ``w``'s list begin:
+    after those of the chunks before it (whose moving particles come first)."""
+    for w in prange(cntc.shape[1]):
+        if kind[w] != 1:
+            continue
+        at = off[w]
+        for c in range(cntc.shape[0]):
+            n = cntc[c, w]
+            cntc[c, w] = at
+            at += n
 
 
-@njit(cache=True, _nrt=False)
-def _place_walls(kind, moving, moff, mnbr, off, fill, nbr):
-    """Each wall's list: the moving particles that have it in theirs, in ascending
-    order (the moving particles are visited in ascending order) -- which is the order
-    a walk of the wall's own cells gives."""
-    for ii in range(moving.shape[0]):
-        i = moving[ii]
-        for k in range(moff[ii], moff[ii + 1]):
-            j = mnbr[k]
-            if kind[j] == 1:
-                nbr[off[j] + fill[j]] = i
-                fill[j] += 1
+@njit(cache=True, parallel=True, _nrt=False)
+def _place_lists(kind, moving, mstart, mcnt, mnbr, bounds, off, fill, nbr):
+    """Each moving particle's list to its place in ``nbr``, and each wall's list: the
+    moving particles that have it in theirs, in ascending order (each chunk visits its
+    moving particles in ascending order, from its start ``fill[c, w]`` of
+    ``_wall_starts``) -- which is the order a walk of the wall's own cells gives."""
+    for c in prange(bounds.shape[0] - 1):
+        for ii in range(bounds[c], bounds[c + 1]):
+            i = moving[ii]
+            o = off[i] - mstart[ii]
+            for k in range(mstart[ii], mstart[ii] + mcnt[ii]):
+                j = mnbr[k]
+                nbr[o + k] = j
+                if kind[j] == 1:
+                    nbr[fill[c, j]] = i
+                    fill[c, j] += 1
 
 
 #: most entries of the one-walk slab of ``build_lists`` (int32: 512 MiB)
@@ -339,15 +381,6 @@ def _fill_slab(pos, kind, radius, cell_start, lo, inv_cell, nx, ny, nz, reach, w
                                 ii * cap, cap, slab)
 
 
-@njit(cache=True, parallel=True, _nrt=False)
-def _compact_slab(which, cap, slab, moff, mnbr):
-    for ii in prange(which.shape[0]):
-        k0 = ii * cap
-        o = moff[ii]
-        for k in range(moff[ii + 1] - o):
-            mnbr[o + k] = slab[k0 + k]
-
-
 def build_lists(pos, kind, radius, cells: CellList):
     """Neighbour lists (CSR: ``off``, ``nbr``) within ``radius`` of particles sorted by
     ``cells`` at these very positions: every neighbour j != i for moving particles, only moving
@@ -360,7 +393,10 @@ def build_lists(pos, kind, radius, cells: CellList):
     instead of walking its own cells: walls are most of the particles and most of
     them have no moving neighbour, and walking their cells was 3/4 of the build.
     With the one walk below, the build of the 3D dam break (61k particles, 45k of
-    them walls, t = 0.25 s, 2 threads) went from 130 to 42 ms.
+    them walls, t = 0.25 s, 2 threads) went from 130 to 42 ms.  The walls' lists are
+    then counted and placed in parallel, one chunk of moving particles per thread,
+    straight from the slab, and the walk tests its candidates without a branch:
+    74k particles, 58k of them walls, 33.8 -> 21 ms.
     The lists are the same, entry for entry, as a walk from every particle
     (``count_pairs_at``/``fill_pairs_at``, which the CUDA backend runs per particle)."""
     n = pos.shape[0]
@@ -383,21 +419,33 @@ def build_lists(pos, kind, radius, cells: CellList):
         slab_ok = nm == 0 or mcnt.max() <= cap
     else:
         _count_pairs(pos, kind, radius, *cells.args(), moving, mcnt)
-    np.cumsum(mcnt, out=moff[1:])
-    mnbr = np.empty(max(int(moff[-1]), 1), dtype=np.int32)
     if slab_ok:
-        _compact_slab(moving, cap, slab, moff, mnbr)
+        # the lists stay where the walk put them: no compaction
+        mstart = np.arange(nm, dtype=np.int64) * cap
+        mnbr = slab
     else:
+        np.cumsum(mcnt, out=moff[1:])
+        mstart = moff[:-1]
+        mnbr = np.empty(max(int(moff[-1]), 1), dtype=np.int32)
         _fill_pairs(pos, kind, radius, *cells.args(), moving, moff, mnbr)
-    slab = None
-    cnt = np.zeros(n, dtype=np.int64)
+    # the moving particles in contiguous chunks, one per thread, of about equal entries;
+    # any number of chunks gives the same lists
+    chunks = max(1, min(numba.get_num_threads(), nm))
+    ends = np.cumsum(mcnt)
+    bounds = np.zeros(chunks + 1, dtype=np.int64)
+    if nm:
+        bounds[1:] = np.searchsorted(ends, np.arange(1, chunks + 1) * (ends[-1] / chunks), side="left") + 1
+        bounds = np.minimum(bounds, nm)
+        bounds[-1] = nm
+    cntc = np.empty((chunks, n), dtype=np.int64)
+    _count_walls(kind, mstart, mcnt, mnbr, bounds, cntc)
+    cnt = cntc.sum(axis=0, dtype=np.int64)
     cnt[moving] = mcnt
-    _count_walls(kind, moving, moff, mnbr, cnt)
     off = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(cnt, out=off[1:])
     nbr = np.empty(off[-1], dtype=np.int32)
-    _place_moving(moving, moff, mnbr, off, nbr)
-    _place_walls(kind, moving, moff, mnbr, off, np.zeros(n, dtype=np.int64), nbr)
+    _wall_starts(kind, off, cntc)
+    _place_lists(kind, moving, mstart, mcnt, mnbr, bounds, off, cntc, nbr)
     return off, nbr
 
 

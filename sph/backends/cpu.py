@@ -155,18 +155,20 @@ def wall_pressure_at(i, pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, e
         dy = yi - pos[j, 1]
         dz = zi - pos[j, 2]
         r2 = dx * dx + dy * dy + dz * dz
-        if r2 < rc2:
-            r = math.sqrt(r2)
-            wt = kn.w_s(kid, r, rc, sk) if mode == wl.ADAMI else rc - r   # wl.wall_weight
-            # the fluid's tension is not passed on: a wall pushes, never pulls (sph.walls).
-            # Fluid in tension after an impact drew particles into the walls through
-            # it; the hydrostatic term still extrapolates the pressure to a wall
-            # particle above the water (negative there, as at rest)
-            pj = p[j] if p[j] > 0.0 else 0.0
-            if hydro:
-                pj += rho[j] * (bx * dx + by * dy + bz * dz)
-            num += pj * wt
-            den += wt
+        # every entry adds, with weight exactly 0 outside rc: a third of the list
+        # is outside, unpredictably, and the branch cost more than the arithmetic
+        r = math.sqrt(r2)
+        wt = kn.w_s(kid, r, rc, sk) if mode == wl.ADAMI else rc - r   # wl.wall_weight
+        wt = wt if r2 < rc2 else 0.0
+        # the fluid's tension is not passed on: a wall pushes, never pulls (sph.walls).
+        # Fluid in tension after an impact drew particles into the walls through
+        # it; the hydrostatic term still extrapolates the pressure to a wall
+        # particle above the water (negative there, as at rest)
+        pj = p[j] if p[j] > 0.0 else 0.0
+        if hydro:
+            pj += rho[j] * (bx * dx + by * dy + bz * dz)
+        num += pj * wt
+        den += wt
     if den > 0.0:
         pw = num / den
     else:
@@ -176,18 +178,36 @@ def wall_pressure_at(i, pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, e
 
 
 @njit(**BODY)
-def gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk):
-    """``(ok, dx, dy, dz, r2, r, dwr)`` of neighbour ``j`` seen from (xi, yi, zi):
-    x_ij, r^2, r and ``dwr = (dW/dr)/r``; ``ok`` is False outside eps < r < rc (then
-    the rest is not computed).  The one prologue of the gradient pair loops."""
+def gradient_inside(xi, yi, zi, pos, j, kid, rc, sk):
+    """``(dx, dy, dz, r2, r, dwr)`` of a neighbour ``j`` inside eps < r < rc seen from
+    (xi, yi, zi): x_ij, r^2, r and ``dwr = (dW/dr)/r``."""
     dx = xi - pos[j, 0]
     dy = yi - pos[j, 1]
     dz = zi - pos[j, 2]
     r2 = dx * dx + dy * dy + dz * dz
-    if r2 >= rc2 or r2 < eps2:
-        return False, dx, dy, dz, r2, 0.0, 0.0
     r = math.sqrt(r2)
     dwr = kn.dw_s(kid, r, rc, sk) / r if kid == kn.SPIKY else kn.dwr_s(kid, r, rc, sk)
+    return dx, dy, dz, r2, r, dwr
+
+
+@njit(**BODY)
+def inside_support(xi, yi, zi, pos, j, rc2, eps2):
+    """1 if neighbour ``j`` lies at eps < r < rc from (xi, yi, zi), else 0: the test as a
+    number, for loops that keep their lists' pairs without a branch."""
+    dx = xi - pos[j, 0]
+    dy = yi - pos[j, 1]
+    dz = zi - pos[j, 2]
+    r2 = dx * dx + dy * dy + dz * dz
+    return (r2 < rc2) & (r2 >= eps2)
+
+
+@njit(**BODY)
+def gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk):
+    """``(ok, dx, dy, dz, r2, r, dwr)``: ``gradient_inside`` if ``inside_support``, else
+    ``ok`` False (and the rest not computed).  The one prologue of the gather loops."""
+    if not inside_support(xi, yi, zi, pos, j, rc2, eps2):
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    dx, dy, dz, r2, r, dwr = gradient_inside(xi, yi, zi, pos, j, kid, rc, sk)
     return True, dx, dy, dz, r2, r, dwr
 
 
@@ -219,8 +239,10 @@ def force_pair(dx, dy, dz, r2, r, dwr, du, dv, dw_, vdotx, pi, pi_r2, iri, rhoi,
         coef = 0.5 * (pi + pj) * iri * irj
     else:
         coef = pi_r2 + pj * irj * irj
-    if alpha > 0.0 and vdotx < 0.0:
-        coef += -avc * vdotx / (r2 + eta2) * 2.0 / (rhoi + rhoj)
+    if alpha > 0.0:
+        # min(v_ij . x_ij, 0): approaching pairs only, without a branch (adds exactly 0
+        # otherwise); half the pairs approach, unpredictably: 1.2x on the force pass
+        coef += -avc * min(vdotx, 0.0) / (r2 + eta2) * 2.0 / (rhoi + rhoj)
     f = coef * dwr
     sx = -f * dx
     sy = -f * dy
@@ -381,11 +403,9 @@ def density_rate_pair(t, vdotx, fluid_j, delta, dc, hyd, rhoi, rhoj, dz, r2, eta
     multiplied by rho_i.  ``t = V_j (dW/dr)/r``, ``dz = z_i - z_j``; the delta-SPH term
     (``eq.delta_term`` with ``dc``, ``hyd`` of ``density_rate_constants``) over fluid
     neighbours only."""
-    ddiff = 0.0
-    if delta > 0.0 and fluid_j:
-        psi = (rhoj - rhoi) - hyd * dz
-        ddiff = -dc * psi * t * r2 / (r2 + eta2)
-    return t * vdotx, ddiff
+    psi = (rhoj - rhoi) - hyd * dz
+    ddiff = -dc * psi * t * r2 / (r2 + eta2)
+    return t * vdotx, ddiff if delta > 0.0 and fluid_j else 0.0
 
 
 @njit(**BODY)
@@ -554,16 +574,19 @@ def _forces_pairs(pos, vel, rho, inv_rho, p, m, kind, acc, gx, gy, gz, kid, rc, 
             ny = 0.0
             nz = 0.0
             sf = 0.0
+            # Two sweeps: the first keeps the entries inside rc, in list order, without a
+            # branch (a third of the entries are outside, unpredictably: the branch cost
+            # 1.3x on the whole pass, 3D dam break, 74k particles); the second evaluates them
             c = hoff[ii]
             for k in range(hoff[ii], hoff[ii + 1]):
                 j = hnbr[k]
-                ok, dx, dy, dz, r2, r, dwr = gradient_pair(xi, yi, zi, pos, j, kid, rc, rc2, eps2, sk)
-                if not ok:
-                    continue
+                near_j[c] = j
+                c += inside_support(xi, yi, zi, pos, j, rc2, eps2)
+            for k in range(hoff[ii], c):
+                j = near_j[k]
+                dx, dy, dz, r2, r, dwr = gradient_inside(xi, yi, zi, pos, j, kid, rc, sk)
                 if record:
-                    near_j[c] = j
-                    near_dwr[c] = dwr
-                    c += 1
+                    near_dwr[k] = dwr
                 wall_j = kind[j] == BOUNDARY
                 a_ij = alpha
                 if wall_j:
@@ -803,8 +826,7 @@ def _count_half(kind, off, nbr, moving, cnt):
         c = 0
         for k in range(off[i], off[i + 1]):
             j = nbr[k]
-            if kind[j] == BOUNDARY or j > i:
-                c += 1
+            c += (kind[j] == BOUNDARY) | (j > i)
         cnt[ii] = c
 
 
@@ -813,22 +835,27 @@ def _fill_half(kind, off, nbr, moving, hoff, hnbr):
     for ii in prange(moving.shape[0]):
         i = moving[ii]
         c = hoff[ii]
+        end = hoff[ii + 1]
+        # written at the next free place, which only a pair takes: no branch on the
+        # pair test (walls and fluid interleave in a list)
         for k in range(off[i], off[i + 1]):
             j = nbr[k]
-            if kind[j] == BOUNDARY or j > i:
+            if c < end:
                 hnbr[c] = j
-                c += 1
+            c += (kind[j] == BOUNDARY) | (j > i)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, parallel=True, _nrt=False)
 def _chunk_rows(kind, moving, hoff, hnbr, bounds, lo, base):
     """Row range of each chunk: from its first particle to the last moving particle
-    its pairs write to (cell-sorted, so a short range past the chunk's own)."""
+    its pairs write to (cell-sorted, so a short range past the chunk's own).  The
+    chunks' ranges are found in parallel (``base[ch + 1]`` holds a chunk's row count
+    until the sum)."""
     base[0] = 0
-    for ch in range(bounds.shape[0] - 1):
+    for ch in prange(bounds.shape[0] - 1):
         if bounds[ch] == bounds[ch + 1]:
             lo[ch] = 0
-            base[ch + 1] = base[ch]
+            base[ch + 1] = 0
             continue
         first = moving[bounds[ch]]
         last = moving[bounds[ch + 1] - 1]
@@ -837,7 +864,9 @@ def _chunk_rows(kind, moving, hoff, hnbr, bounds, lo, base):
             if kind[j] != BOUNDARY and j > last:
                 last = j
         lo[ch] = first
-        base[ch + 1] = base[ch] + last - first + 1
+        base[ch + 1] = last - first + 1
+    for ch in range(bounds.shape[0] - 1):
+        base[ch + 1] += base[ch]
 
 
 class HalfPairs:
@@ -848,9 +877,10 @@ class HalfPairs:
     what its pairs give to j into its own rows ``base[ch]:base[ch+1]`` of ``buf``
     (force) and ``dbuf`` (density rate), row ``base[ch] + j - lo[ch]``.  No two
     chunks write one row, so the loops need no atomics, and the rows are summed in
-    chunk order: the result does not depend on the thread count.  With ``record``,
-    ``forces`` notes the pairs inside rc and their kernel gradients in ``near_*``
-    (``near_n`` per moving particle) for ``density_rate``."""
+    chunk order: the result does not depend on the thread count.  ``forces`` keeps
+    each list's pairs inside rc in ``near_j`` (at the list's own offset) before it
+    evaluates them; with ``record`` it also notes their kernel gradients in
+    ``near_dwr`` and their number in ``near_n`` for ``density_rate``."""
 
     __slots__ = ("kind", "moving", "off", "nbr", "bounds", "lo", "base", "buf", "dbuf", "record", "near_j", "near_dwr",
                  "near_n")
@@ -886,7 +916,9 @@ class HalfPairs:
         self.buf = np.empty((rows, 3), dtype=np.float64)
         self.record = bool(record)
         self.dbuf = np.empty((rows if record else 1, 2), dtype=np.float64)
-        self.near_j = np.empty(max(total, 1) if record else 1, dtype=np.int32)
+        # the force pass compacts each list's entries inside rc here (kept for the
+        # density-rate pass when ``record``)
+        self.near_j = np.empty(max(total, 1), dtype=np.int32)
         self.near_dwr = np.empty(max(total, 1) if record else 1, dtype=np.float64)
         self.near_n = np.zeros(max(nm, 1) if record else 1, dtype=np.int64)
 
