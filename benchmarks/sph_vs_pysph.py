@@ -2,7 +2,7 @@
 surge-front error against the experiments, and wall time, side by side.
 
     NUMBA_NUM_THREADS=2 python benchmarks/sph_vs_pysph.py --out DIR [--dims 2 3] [--n 20 40]
-        [--pysph PYTHON] [--pysph-layers N] [--alphas 0.02 0.25] [--pysph-alphas 0.25]
+        [--pysph PYTHON] [--pysph-layers N] [--alphas 0.02 0.25] [--pysph-alphas 0.25] [--repeats 1]
 
 The scene is mineflood's n^2 = 2 dam break (``sph.cases.dam_break``): a column of
 width a = 0.146 m and height 2a against the back wall of a tank 5.5 a long and
@@ -25,7 +25,9 @@ three reference series (Koshizuka & Oka 1996, its DualSPHysics digitisation,
 Martin & Moyce 1952 n^2 = 2; ``tests/data/sph/``) as
 ``sph_dam_break_convergence.py``.  The wall time is the stepping loop only, the
 first step excluded on both sides (compilation, code generation and set-up
-come before it).  Both codes run on the same number of threads, one after the
+come before it); with ``--repeats N`` mineflood's is the median of N runs,
+which must give the same fronts to the bit (PySPH's runs are each run once:
+they take 5-8 x as long, so a few seconds of noise weigh less).  Both codes run on the same number of threads, one after the
 other in this process, float64.
 
 The table reports, per code: particles, steps, wall time, wall time per
@@ -140,6 +142,8 @@ def main():
     ap.add_argument("--t-end", type=float, default=T_END, help="end time in T = t sqrt(2g/a)")
     ap.add_argument("--alphas", type=float, nargs="+", default=[schemes.stable().alpha, 0.25],
                     help="artificial viscosity of mineflood's runs: the stable default, and PySPH's 0.25")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="runs of each mineflood case; the wall time is their median (the fronts must agree)")
     ap.add_argument("--pysph-alphas", type=float, nargs="+", default=[PYSPH_ALPHA],
                     help="artificial viscosity of PySPH's runs (its stock 0.25; others compare at one value)")
     args = ap.parse_args()
@@ -156,7 +160,17 @@ def main():
         for n in (args.n3d or args.n) if dim == 3 else args.n:
             runs = []
             for alpha in args.alphas:
-                sim, f_ours, info = run_mineflood(dim, n, t_end, frame_dt, alpha)
+                walls = []
+                f_first = None
+                for _ in range(max(1, args.repeats)):
+                    sim, f_ours, info = run_mineflood(dim, n, t_end, frame_dt, alpha)
+                    walls.append(info["wall_s"])
+                    # a repeat is the same run to the bit: its fronts must be too
+                    if f_first is not None and not np.array_equal(f_ours, f_first):
+                        sys.exit(f"mineflood's {dim}D run at a/dx {n}, alpha {alpha:g} differed between repeats")
+                    f_first = f_ours
+                info["wall_s"] = float(np.median(walls))
+                info["wall_s_runs"] = walls
                 np.savetxt(os.path.join(args.out, f"front_mineflood_a{alpha:g}_{dim}d_n{n}.csv"), f_ours,
                            delimiter=",", header="t_s,front_x_m", comments="")
                 runs.append((f_ours, info))

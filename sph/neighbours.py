@@ -266,13 +266,16 @@ def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, rea
             # 74k particles).  Every candidate is written at the next free place,
             # which is taken only by a neighbour -- so only where the whole row fits
             # below ``cap`` (the slab's rows always do), else the branching form.
+            # i itself lies in one row only (it is inside: r = 0); the others need no test of j != i
+            own = j0 <= i < j1
             if cap == 0 and not fixed:
                 for j in range(j0, j1):
                     dx = xi - pos[j, 0]
                     dy = yi - pos[j, 1]
                     dz = zi - pos[j, 2]
-                    c += (dx * dx + dy * dy + dz * dz < r2max) & (j != i)
-            elif fixed or c + (j1 - j0) > cap:
+                    c += dx * dx + dy * dy + dz * dz < r2max
+                c -= own
+            elif fixed or own or c + (j1 - j0) > cap:
                 for j in range(j0, j1):
                     if j == i or (fixed and kind[j] == 1):
                         continue
@@ -289,7 +292,7 @@ def fill_pairs_at(i, pos, kind, r2max, cell_start, lo, inv_cell, nx, ny, nz, rea
                     dy = yi - pos[j, 1]
                     dz = zi - pos[j, 2]
                     nbr[k0 + c] = j
-                    c += (dx * dx + dy * dy + dz * dz < r2max) & (j != i)
+                    c += dx * dx + dy * dy + dz * dz < r2max
     return c
 
 
