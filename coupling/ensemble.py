@@ -237,6 +237,7 @@ class SampleResult:
     solver_was_warm: bool              # the solver was compiled (or loaded) in this process before the task
     worker: str = ""                   # where it ran (informative)
     confined: bool = False             # water was forced into a mine (or a closed part) full everywhere (FloodModel.confinement_warning)
+    surged: bool = False               # a head far over the mine's roofs that no confinement explains (FloodModel.surge_warnings)
 
     def flooded_by(self, times: np.ndarray) -> np.ndarray:
         """(time, node) True where the node has been flooded at or before each time."""
@@ -297,13 +298,14 @@ def _run_sample(mine: Mine, sample: Sample, setup: RunSetup) -> SampleResult:
         model.advance_to(times[j])
         volume[j] = model.storage_volume()
     s = model.summary()
+    confined = model.confinement_warning() is not None
     never = lambda a: np.where(np.isfinite(a), a, np.inf)   # NaN (never) -> +inf: orders after any time
     return SampleResult(index=sample.index, arrival_time=never(s.arrival_time),
                         flood_time=never(s.impassable_depth_time), max_depth=np.asarray(s.max_water_depth, float),
                         flooded_volume=volume, inflow_volume=model.inflow_volume,
                         outflow_volume=model.outflow_volume, steps=model.steps,
                         wall_s=time.perf_counter() - wall0, solver_was_warm=warm, worker=_where(),
-                        confined=model.confinement_warning() is not None)
+                        confined=confined, surged=not confined and bool(model.surge_warnings()))
 
 
 def _where() -> str:
@@ -355,6 +357,7 @@ class EnsembleResult:
     all_warm: bool                     # every task found the solver compiled in its process
     workers: tuple[str, ...] = ()
     confined: tuple[int, ...] = ()     # scenarios that forced water into a mine already full everywhere
+    surged: tuple[int, ...] = ()       # scenarios whose head stood far over the mine's roofs, not confined
 
     @property
     def quantile(self) -> dict[float, np.ndarray]:
@@ -377,6 +380,7 @@ class Accumulator:
         self.inflow = np.zeros(self.n)
         self.done = np.zeros(self.n, dtype=bool)
         self.confined = np.zeros(self.n, dtype=bool)
+        self.surged = np.zeros(self.n, dtype=bool)
         self.steps = 0
         self.task_wall = 0.0
         self.all_warm = True
@@ -397,6 +401,7 @@ class Accumulator:
         self.volume[r.index] = r.flooded_volume
         self.inflow[r.index] = r.inflow_volume
         self.confined[r.index] = bool(r.confined)
+        self.surged[r.index] = bool(r.surged)
         self.steps += int(r.steps)
         self.task_wall += float(r.wall_s)
         self.all_warm &= bool(r.solver_was_warm)
@@ -429,7 +434,8 @@ class Accumulator:
             scenario_nodes_flooded=counts, scenario_inflow_volume=self.inflow.copy(),
             most_likely=int(np.argmin(distance)), worst=worst, steps=self.steps, task_wall_s=self.task_wall,
             all_warm=self.all_warm, workers=tuple(sorted(self.workers)),
-            confined=tuple(int(k) for k in np.nonzero(self.confined)[0]))
+            confined=tuple(int(k) for k in np.nonzero(self.confined)[0]),
+            surged=tuple(int(k) for k in np.nonzero(self.surged)[0]))
 
 
 # ======================================================================================

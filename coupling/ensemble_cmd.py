@@ -189,22 +189,41 @@ def ensemble_summary(mine, mesh, spec, setup, samples, result, *, seed, where, w
                 "scenarios_per_minute": 60.0 * n / wall_s if wall_s > 0 else None,
                 "task_wall_s": result.task_wall_s, "steps": result.steps, "solver_warm_in_every_task": result.all_warm},
         "output": str(output) if output else None, "plot": str(plot) if plot else None,
-        "warnings": confinement_warnings(result),
+        "warnings": confinement_warnings(result) + surge_warnings(result),
     }
+
+
+def _which_scenarios(k, n: int) -> str:
+    """'in 3 of 200 scenarios (scenario 4, 17, 90)': the first eight named."""
+    shown = ", ".join(str(i) for i in k[:8]) + (", ..." if len(k) > 8 else "")
+    return f"in {len(k)} of {n} scenarios (scenario {shown})"
 
 
 def confinement_warnings(result) -> list[str]:
     """What the summary must say when scenarios forced water into a mine full everywhere:
     their levels after that are the slot's (floodnet.model.FloodModel.confinement_warning);
     their flood and arrival times, which come before, stand."""
-    k = result.confined
-    if not k:
+    if not result.confined:
         return []
-    shown = ", ".join(str(i) for i in k[:8]) + (", ..." if len(k) > 8 else "")
-    return [f"in {len(k)} of {result.n_samples} scenarios (scenario {shown}) the mine, or a closed part of it, was full everywhere "
+    return [f"{_which_scenarios(result.confined, result.n_samples)} the mine, or a closed part of it, was full everywhere "
             f"and water still flowed in faster than it left: their depths after that are not a forecast (a real inrush "
             f"would slow against that pressure), though when each place flooded stands. Run one of them with "
             f"'mineflood forecast' to see when and how high"]
+
+
+def surge_warnings(result) -> list[str]:
+    """What the summary must say when scenarios, not forced into a full mine, raised the
+    water's head more than floodnet.model.SURGE_MARGIN_M over the mine's highest roof: the
+    depths there are an inflow the roadways cannot carry, or a surge held in the slot,
+    not a forecast (FloodModel.surge_warnings, which the forecast's summary gives)."""
+    from floodnet.model import SURGE_MARGIN_M
+    if not result.surged:
+        return []
+    return [f"{_which_scenarios(result.surged, result.n_samples)} the water's head somewhere stood more than "
+            f"{SURGE_MARGIN_M:g} m over the mine's highest roof: the roadways there ran full, and a head that high is "
+            f"what it would take to push an inflow they cannot carry, or a pressure surge held in their small elastic "
+            f"storage; no mine's rock and no real inrush hold it, so the depths there are not a forecast. Check the "
+            f"inflow's rate and units, and run one of them with 'mineflood forecast' to see where"]
 
 
 def _dur_or(word: str):

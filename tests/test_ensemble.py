@@ -136,6 +136,26 @@ def test_scenarios_that_force_water_into_a_full_mine_are_named():
     assert len(w) == 1 and "in 1 of 2 scenarios (scenario 0)" in w[0]
 
 
+def test_scenarios_whose_head_surged_far_over_every_roof_are_named(demo):
+    """1,000 m^3 in about a second into the demo (open to the surface, so never full
+    everywhere) reads a head of about 1,700 m at the inrush node: the forecast's summary
+    names that as not a forecast (test_floodnet_confinement), and so must the ensemble's,
+    naming the scenario; the demo's own 2 m^3/s does not surge."""
+    from coupling.ensemble_cmd import surge_warnings
+    node = demo.inrushes[0].node
+    surged = E.run_sample(demo, E.Sample(0, node, 1000.0, 1.0, NEVER, (NEVER,)), SETUP)
+    calm = E.run_sample(demo, E.Sample(1, node, 2.0, NEVER, NEVER, (NEVER,)), SETUP)
+    assert surged.surged and not surged.confined
+    assert not calm.surged
+    acc = E.Accumulator(2, len(demo.nodes), SETUP.report_times())
+    acc.add(calm)
+    acc.add(surged)
+    res = acc.result()
+    assert res.surged == (0,) and res.confined == ()
+    w = surge_warnings(res)
+    assert len(w) == 1 and "in 1 of 2 scenarios (scenario 0)" in w[0] and "not a forecast" in w[0]
+
+
 def test_flood_times_are_the_solvers_per_step_first_crossing(demo):
     sample = E.Sample(0, "DH1300E3_1", 2.0, 8 * 3600.0, NEVER, (NEVER,))
     r = E.run_sample(demo, sample, SETUP)
