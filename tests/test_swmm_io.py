@@ -365,6 +365,39 @@ def test_dashed_dates_and_stale_coordinates_are_read_as_swmm_reads_them(tmp_path
     assert (h.q(1800.0), h.q(5400.0), h.q(7200.0)) == pytest.approx((0.0, 1.5, 2.0), rel=REL)
 
 
+def test_ids_are_matched_without_regard_to_case_as_swmm_matches_them(tmp_path):
+    """SWMM compares ids upper-cased: a conduit from 'a' to 'b' joins the junction 'A' and the
+    outfall 'B', its 'c' cross-section is conduit 'C''s, and the inflow at 'a' with series
+    'ts' is 'TS' at 'A' (EPA SWMM 5.2 runs this file: 7,200 m3 in). The import refused it ('C' has no
+    [XSECTIONS] entry). Two junctions 'A' and 'a' are one id declared twice to SWMM (its
+    ERROR 207), and are refused here by name; so is a mine with such ids on export."""
+    body = ("[OPTIONS]\nFLOW_UNITS CMS\nFLOW_ROUTING DYNWAVE\nSTART_DATE 01/01/2020\nSTART_TIME 00:00\n"
+            "END_DATE 01/01/2020\nEND_TIME 02:00\n"
+            "[JUNCTIONS]\nA 10 2\n[OUTFALLS]\nB 9 FREE\n[CONDUITS]\nC a b 100 0.02 0 0\n"
+            "[XSECTIONS]\nc CIRCULAR 1 0 0 0\n[INFLOWS]\na FLOW ts\n"
+            "[TIMESERIES]\nTS 0:00 1.0\nTS 2:00 1.0\n[COORDINATES]\na 0 0\nB 100 0\n")
+    p = tmp_path / "case.inp"
+    p.write_text(body)
+    m = _read_strict(p)
+    assert [n.id for n in m.nodes] == ["A", "B"]
+    assert [(r.id, r.from_node, r.to_node) for r in m.roadways] == [("C", "A", "B")]
+    assert [i.node for i in m.inrushes] == ["A"] and m.inrushes[0].hydrograph.q(3600.0) == pytest.approx(1.0)
+    assert m.nodes[0].x == 0.0 and m.nodes[1].x == 100.0
+    dup = tmp_path / "dup.inp"
+    dup.write_text(body.replace("[OUTFALLS]", "a 10 2\n[OUTFALLS]"))
+    with pytest.raises(MineError, match=r"dup.inp:10: \[JUNCTIONS\] node 'a': the same id as 'A'"):
+        read_inp(dup)
+    with pytest.raises(MineError, match="would be one id in SWMM"):
+        write_inp(_case_clash(mines.load("demo")), tmp_path / "clash.inp")
+
+
+def _case_clash(mine: Mine) -> Mine:
+    """The mine with its second roadway renamed to the first's id in the other case."""
+    mine.roadways[1].id = mine.roadways[0].id.swapcase()
+    assert mine.roadways[1].id != mine.roadways[0].id
+    return mine
+
+
 def test_an_inflow_at_an_outfall_is_left_out_with_a_warning(tmp_path):
     """SWMM takes it (the water leaves at once); the mine refused an inrush at a boundary,
     which refused the whole file even with --inrush elsewhere."""

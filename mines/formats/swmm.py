@@ -232,6 +232,58 @@ def _split_sections(text: str, src: str) -> dict[str, list[_Row]]:
     return sections
 
 
+#: where each section names an object, by the kind of object: (section, token index, kind).
+#: SWMM matches ids without regard to case (its hash tables compare upper-cased names),
+#: so a file may declare J1 and route a conduit to j1.
+_DECLARED = (("JUNCTIONS", 0, "node"), ("OUTFALLS", 0, "node"), ("STORAGE", 0, "node"), ("DIVIDERS", 0, "node"),
+             ("CONDUITS", 0, "link"), ("PUMPS", 0, "link"), ("ORIFICES", 0, "link"), ("WEIRS", 0, "link"),
+             ("OUTLETS", 0, "link"), ("CURVES", 0, "curve"), ("TIMESERIES", 0, "series"))
+_REFERENCED = (("CONDUITS", 1, "node"), ("CONDUITS", 2, "node"), ("PUMPS", 1, "node"), ("PUMPS", 2, "node"),
+               ("PUMPS", 3, "curve"), ("ORIFICES", 1, "node"), ("ORIFICES", 2, "node"), ("WEIRS", 1, "node"),
+               ("WEIRS", 2, "node"), ("OUTLETS", 1, "node"), ("OUTLETS", 2, "node"), ("XSECTIONS", 0, "link"),
+               ("LOSSES", 0, "link"), ("INFLOWS", 0, "node"), ("INFLOWS", 2, "series"), ("DWF", 0, "node"),
+               ("COORDINATES", 0, "node"), ("VERTICES", 0, "link"))
+
+
+def _canonical_ids(sections: dict[str, list[_Row]], src: str) -> None:
+    """Writes every reference to an object with the spelling of its first declaration,
+    as SWMM matches them (case-insensitively); the mine keeps the declared spelling.
+    Two nodes or links declared with ids that differ only in case are one id to SWMM,
+    which refuses the second (ERROR 207), and so does this."""
+    spelling: dict[tuple[str, str], tuple[str, str, int]] = {}
+    for sec, i, kind in _DECLARED:
+        for row in sections.get(sec, []):
+            if len(row.toks) <= i:
+                continue
+            first = spelling.setdefault((kind, row.toks[i].upper()), (row.toks[i], sec, row.line))
+            if kind in ("node", "link") and first[0] != row.toks[i]:
+                raise MineError(f"{src}:{row.line}: [{sec}] {kind} {row.toks[i]!r}: the same id as {first[0]!r} "
+                                f"([{first[1]}], line {first[2]}) to SWMM, which ignores case in ids; give each "
+                                f"{kind} its own id")
+    spelling = {k: v[0] for k, v in spelling.items()}
+
+    def fix(row, i, kind):
+        if len(row.toks) > i:
+            row.toks[i] = spelling.get((kind, row.toks[i].upper()), row.toks[i])
+
+    for sec, i, kind in _DECLARED + _REFERENCED:
+        for row in sections.get(sec, []):
+            fix(row, i, kind)
+    # references whose place depends on a keyword before them
+    for row in sections.get("STORAGE", []):
+        if len(row.toks) > 5 and row.toks[4].upper() == "TABULAR":
+            fix(row, 5, "curve")
+    for row in sections.get("OUTFALLS", []):
+        if len(row.toks) > 3 and row.toks[2].upper() in ("TIDAL", "TIMESERIES"):
+            fix(row, 3, "curve" if row.toks[2].upper() == "TIDAL" else "series")
+    for row in sections.get("XSECTIONS", []):
+        if len(row.toks) > 2 and row.toks[1].upper() == "CUSTOM":
+            fix(row, 2, "curve")
+    for row in sections.get("TAGS", []):
+        if len(row.toks) > 1 and row.toks[0].upper() in ("NODE", "LINK"):
+            fix(row, 1, row.toks[0].lower())
+
+
 @dataclass
 class _Units:
     name: str       # FLOW_UNITS keyword
@@ -1143,6 +1195,7 @@ def read_inp(path: str | os.PathLike) -> Mine:
     except UnicodeDecodeError:
         text, encoding = raw.decode("cp1252", errors="replace"), "Windows-1252"
     sections = _split_sections(text, src)
+    _canonical_ids(sections, src)
     units, elev_offsets, start, routing = _read_options(sections, src)
     ctx = _Ctx(src, sections, units, elev_offsets, start)
     if encoding:
@@ -1468,6 +1521,15 @@ def write_inp(mine: Mine, path: str | os.PathLike, *, max_conduit_length: float 
     for kind, items in (("node", mine.nodes), ("roadway", mine.roadways), ("pump", mine.pumps)):
         for it in items:
             _check_id(kind, it.id, mine)
+    # SWMM matches ids without regard to case, and roadways and pumps are both its links
+    for kind, items in (("node", mine.nodes), ("link", [*mine.roadways, *mine.pumps])):
+        seen: dict[str, int] = {}
+        for k, it in enumerate(items):
+            first = seen.setdefault(it.id.upper(), k)
+            if first != k:
+                raise MineError(f"{mine.source}: {kind}s {items[first].id!r} and {it.id!r} would be one id in SWMM, which "
+                                f"ignores case in ids and names roadways and pumps alike as links; rename one "
+                                f"before exporting to SWMM")
     index = mine.node_index()
     crowns = _end_crowns(mine)
     top = max(n.z + crowns[n.id] for n in mine.nodes)
