@@ -389,6 +389,26 @@ def test_ids_are_matched_without_regard_to_case_as_swmm_matches_them(tmp_path):
         read_inp(dup)
     with pytest.raises(MineError, match="would be one id in SWMM"):
         write_inp(_case_clash(mines.load("demo")), tmp_path / "clash.inp")
+    # SWMM folds a-z only: 'é' and 'É' are two junctions to it, and so here
+    accents = tmp_path / "accents.inp"
+    accents.write_text(body.replace("[OUTFALLS]", "é 10 2\nÉ 10 2\n[OUTFALLS]")
+                       .replace("[COORDINATES]", "[CONDUITS]\nD é B 100 0.02 0 0\nE É B 100 0.02 0 0\n"
+                                "[XSECTIONS]\nD CIRCULAR 1 0 0 0\nE CIRCULAR 1 0 0 0\n[COORDINATES]"),
+                       encoding="utf-8")
+    assert [n.id for n in _read_quiet(accents).nodes][:3] == ["A", "é", "É"]
+    # a custom section's Shape curve is its fourth field
+    custom = tmp_path / "custom.inp"
+    custom.write_text(body.replace("c CIRCULAR 1 0 0 0", "c CUSTOM 1 sh 0 0 1")
+                      + "[CURVES]\nSH Shape 0 1\nSH 1 1\n")
+    assert _read_quiet(custom).roadways[0].section.height == pytest.approx(1.0)
+    # the generated ids count too: a split of SHAFT_U makes node 'SHAFT_U~1'
+    split = mines.load("demo")
+    shaft = split.nodes[split.node_index()[split.roadways[0].from_node]]
+    split.nodes.append(type(shaft)(id=f"{split.roadways[0].id.lower()}~1", x=shaft.x + 500.0, y=shaft.y, z=shaft.z))
+    split.roadways.append(type(split.roadways[2])(**{**split.roadways[2].__dict__, "id": "X1",
+                                                      "to_node": split.nodes[-1].id}))
+    with pytest.raises(MineError, match="would be one id in SWMM"):
+        write_inp(split, tmp_path / "split.inp", max_conduit_length=1.0)
 
 
 def _case_clash(mine: Mine) -> Mine:

@@ -245,6 +245,15 @@ _REFERENCED = (("CONDUITS", 1, "node"), ("CONDUITS", 2, "node"), ("PUMPS", 1, "n
                ("COORDINATES", 0, "node"), ("VERTICES", 0, "link"))
 
 
+_ASCII_UPPER = str.maketrans("abcdefghijklmnopqrstuvwxyz", "ABCDEFGHIJKLMNOPQRSTUVWXYZ")
+
+
+def swmm_id_key(item_id: str) -> str:
+    """The id as SWMM compares it: a-z upper-cased, nothing else ('é' and 'É', 'ß' and 'SS'
+    stay apart, as in SWMM's hash tables)."""
+    return item_id.translate(_ASCII_UPPER)
+
+
 def _canonical_ids(sections: dict[str, list[_Row]], src: str) -> None:
     """Writes every reference to an object with the spelling of its first declaration,
     as SWMM matches them (case-insensitively); the mine keeps the declared spelling.
@@ -255,7 +264,7 @@ def _canonical_ids(sections: dict[str, list[_Row]], src: str) -> None:
         for row in sections.get(sec, []):
             if len(row.toks) <= i:
                 continue
-            first = spelling.setdefault((kind, row.toks[i].upper()), (row.toks[i], sec, row.line))
+            first = spelling.setdefault((kind, swmm_id_key(row.toks[i])), (row.toks[i], sec, row.line))
             if kind in ("node", "link") and first[0] != row.toks[i]:
                 raise MineError(f"{src}:{row.line}: [{sec}] {kind} {row.toks[i]!r}: the same id as {first[0]!r} "
                                 f"([{first[1]}], line {first[2]}) to SWMM, which ignores case in ids; give each "
@@ -264,7 +273,7 @@ def _canonical_ids(sections: dict[str, list[_Row]], src: str) -> None:
 
     def fix(row, i, kind):
         if len(row.toks) > i:
-            row.toks[i] = spelling.get((kind, row.toks[i].upper()), row.toks[i])
+            row.toks[i] = spelling.get((kind, swmm_id_key(row.toks[i])), row.toks[i])
 
     for sec, i, kind in _DECLARED + _REFERENCED:
         for row in sections.get(sec, []):
@@ -277,8 +286,8 @@ def _canonical_ids(sections: dict[str, list[_Row]], src: str) -> None:
         if len(row.toks) > 3 and row.toks[2].upper() in ("TIDAL", "TIMESERIES"):
             fix(row, 3, "curve" if row.toks[2].upper() == "TIDAL" else "series")
     for row in sections.get("XSECTIONS", []):
-        if len(row.toks) > 2 and row.toks[1].upper() == "CUSTOM":
-            fix(row, 2, "curve")
+        if len(row.toks) > 3 and row.toks[1].upper() == "CUSTOM":
+            fix(row, 3, "curve")
     for row in sections.get("TAGS", []):
         if len(row.toks) > 1 and row.toks[0].upper() in ("NODE", "LINK"):
             fix(row, 1, row.toks[0].lower())
@@ -1312,6 +1321,19 @@ def _check_id(kind: str, item_id: str, mine: Mine):
                         f"start with '['; rename it before exporting to SWMM")
 
 
+def _check_written_ids(mine: Mine, kind: str, ids: list[str]):
+    """Every id of one SWMM namespace (nodes, or links) distinct as SWMM compares them."""
+    seen: dict[str, str] = {}
+    for item_id in ids:
+        key = swmm_id_key(item_id)
+        if key in seen:
+            raise MineError(f"{mine.source}: {kind}s {seen[key]!r} and {item_id!r} would be one id in SWMM, which "
+                            f"ignores case in ids and names roadways, their split pieces ('<id>~s<k>', nodes "
+                            f"'<id>~<k>') and pumps (discharge nodes '<id>~out') alike; rename one before "
+                            f"exporting to SWMM")
+        seen[key] = item_id
+
+
 def _end_crowns(mine: Mine) -> dict[str, float]:
     """Node id -> highest adjoining roadway crown above the node floor (m)."""
     out = {n.id: 0.0 for n in mine.nodes}
@@ -1521,15 +1543,6 @@ def write_inp(mine: Mine, path: str | os.PathLike, *, max_conduit_length: float 
     for kind, items in (("node", mine.nodes), ("roadway", mine.roadways), ("pump", mine.pumps)):
         for it in items:
             _check_id(kind, it.id, mine)
-    # SWMM matches ids without regard to case, and roadways and pumps are both its links
-    for kind, items in (("node", mine.nodes), ("link", [*mine.roadways, *mine.pumps])):
-        seen: dict[str, int] = {}
-        for k, it in enumerate(items):
-            first = seen.setdefault(it.id.upper(), k)
-            if first != k:
-                raise MineError(f"{mine.source}: {kind}s {items[first].id!r} and {it.id!r} would be one id in SWMM, which "
-                                f"ignores case in ids and names roadways and pumps alike as links; rename one "
-                                f"before exporting to SWMM")
     index = mine.node_index()
     crowns = _end_crowns(mine)
     top = max(n.z + crowns[n.id] for n in mine.nodes)
@@ -1556,6 +1569,11 @@ def write_inp(mine: Mine, path: str | os.PathLike, *, max_conduit_length: float 
     for c in conduits:
         if c.id != exp.piece_of[c.id] and c.id in used_links:
             raise MineError(f"{mine.source}: split conduit id {c.id!r} clashes with a roadway; rename the roadway")
+    # SWMM matches ids without regard to (a-z) case, and roadways, their pieces and pumps
+    # are all its links: check the ids the file will hold, the generated ones included
+    discharge = [f"{p.id}~out" for p in mine.pumps if p.to_node is None]
+    _check_written_ids(mine, "node", [n.id for n in mine.nodes] + [x.id for x in inner_nodes] + discharge)
+    _check_written_ids(mine, "link", [c.id for c in conduits] + [p.id for p in mine.pumps])
     inner_height = {x_id: r.section.height for r in mine.roadways for x_id in exp.inner_nodes[r.id]}
 
     junc, stor, outf, tags, coords = [], [], [], [], []
