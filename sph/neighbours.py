@@ -368,6 +368,9 @@ def _place_lists(kind, moving, mstart, mcnt, mnbr, bounds, off, fill, nbr):
                     fill[c, j] += 1
 
 
+#: most chunks of moving particles that place the walls' lists in parallel (``build_lists``):
+#: each holds an int64 per particle (1.6 MB per chunk at 200k particles)
+WALL_CHUNKS = 8
 #: most entries of the one-walk slab of ``build_lists`` (int32: 512 MiB)
 SLAB_MAX = 2 ** 27
 #: the slab's size is taken from every SLAB_SAMPLE-th moving particle's list
@@ -431,9 +434,10 @@ def build_lists(pos, kind, radius, cells: CellList):
         mstart = moff[:-1]
         mnbr = np.empty(max(int(moff[-1]), 1), dtype=np.int32)
         _fill_pairs(pos, kind, radius, *cells.args(), moving, moff, mnbr)
-    # the moving particles in contiguous chunks, one per thread, of about equal entries;
-    # any number of chunks gives the same lists
-    chunks = max(1, min(numba.get_num_threads(), nm))
+    # the moving particles in contiguous chunks, one per thread (at most WALL_CHUNKS: each
+    # holds a count for every particle), of about equal entries; any number of chunks
+    # gives the same lists
+    chunks = max(1, min(numba.get_num_threads(), WALL_CHUNKS, nm))
     ends = np.cumsum(mcnt)
     bounds = np.zeros(chunks + 1, dtype=np.int64)
     if nm:

@@ -14,6 +14,7 @@ from sph import schemes
 from sph.backends import cpu
 from sph.cases import dam_break as db
 from sph.particles import BOUNDARY, BUFFER, FLUID
+from sph.simulation import SimulationUnstable
 
 # Both forms add the same terms in a different order (and the pair form multiplies
 # m_i into the partner's share): a few ulp per term, ~100 terms a particle.  1e-12 of
@@ -156,3 +157,21 @@ def test_pairs_for_another_particle_set_are_refused():
                   else np.concatenate((sim._moving, np.nonzero(pa.kind == BOUNDARY)[0][:1]))):
         with pytest.raises(ValueError, match="ascending order"):
             cpu.force_pairs(pa.kind, *sim._lists, wrong, True)
+
+
+def test_a_non_finite_buffer_particle_spreads_nan_to_its_fluid_neighbours():
+    """first_bad checks fluid particles only, and the lists are not rebuilt for a particle
+    whose displacement is NaN, so a buffer particle (an emitter's) that went to NaN between
+    two builds must poison the fluid around it through the force pass, or the run would
+    go on with it.  The branch-free test of 'inside rc' dropped a pair at NaN distance (a
+    NaN compares False both ways) until it counted NaN as inside."""
+    sim = moving_state("stable", 2, buffer_share=0.2)
+    builds = sim.rebuilds
+    st = sim.state
+    buf = np.nonzero(st.kind == BUFFER)[0][0]
+    st.pos[buf] = np.nan            # in place, as a drift with a NaN velocity leaves it
+    sim.evaluate()
+    assert sim.rebuilds == builds   # the same lists: the NaN reached the force pass
+    assert np.isnan(sim.state.acc[sim.state.kind == FLUID]).any()
+    with pytest.raises(SimulationUnstable, match="went unstable"):
+        sim._check_state()

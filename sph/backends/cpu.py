@@ -158,8 +158,9 @@ def wall_pressure_at(i, pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, e
         # every entry adds, with weight exactly 0 outside rc: a third of the list
         # is outside, unpredictably, and the branch cost more than the arithmetic
         r = math.sqrt(r2)
+        inside = r2 < rc2
         wt = kn.w_s(kid, r, rc, sk) if mode == wl.ADAMI else rc - r   # wl.wall_weight
-        wt = wt if r2 < rc2 else 0.0
+        wt = wt if inside else 0.0
         # the fluid's tension is not passed on: a wall pushes, never pulls (sph.walls).
         # Fluid in tension after an impact drew particles into the walls through
         # it; the hydrostatic term still extrapolates the pressure to a wall
@@ -167,6 +168,8 @@ def wall_pressure_at(i, pos, rho, p, kind, bx, by, bz, mode, kid, rc, rc2, sk, e
         pj = p[j] if p[j] > 0.0 else 0.0
         if hydro:
             pj += rho[j] * (bx * dx + by * dy + bz * dz)
+        # zero outside, so that an entry outside rc adds nothing even if not finite
+        pj = pj if inside else 0.0
         num += pj * wt
         den += wt
     if den > 0.0:
@@ -193,12 +196,14 @@ def gradient_inside(xi, yi, zi, pos, j, kid, rc, sk):
 @njit(**BODY)
 def inside_support(xi, yi, zi, pos, j, rc2, eps2):
     """1 if neighbour ``j`` lies at eps < r < rc from (xi, yi, zi), else 0: the test as a
-    number, for loops that keep their lists' pairs without a branch."""
+    number, for loops that keep their lists' pairs without a branch.  A distance that is
+    not a number counts as inside, so that a non-finite neighbour spreads NaN to the
+    particles around it and ``first_bad`` stops the run."""
     dx = xi - pos[j, 0]
     dy = yi - pos[j, 1]
     dz = zi - pos[j, 2]
     r2 = dx * dx + dy * dy + dz * dz
-    return (r2 < rc2) & (r2 >= eps2)
+    return ((r2 < rc2) & (r2 >= eps2)) | (r2 != r2)
 
 
 @njit(**BODY)
