@@ -136,7 +136,7 @@ def test_scenarios_that_force_water_into_a_full_mine_are_named():
     assert len(w) == 1 and "in 1 of 2 scenarios (scenario 0)" in w[0]
 
 
-def test_scenarios_whose_head_surged_far_over_every_roof_are_named(demo):
+def test_scenarios_whose_head_surged_far_over_every_roof_are_named(demo, tmp_path):
     """1,000 m^3 in about a second into the demo (open to the surface, so never full
     everywhere) reads a head of about 1,700 m at the inrush node: the forecast's summary
     names that as not a forecast (test_floodnet_confinement), and so must the ensemble's,
@@ -154,6 +154,12 @@ def test_scenarios_whose_head_surged_far_over_every_roof_are_named(demo):
     assert res.surged == (0,) and res.confined == ()
     w = surge_warnings(res)
     assert len(w) == 1 and "in 1 of 2 scenarios (scenario 0)" in w[0] and "not a forecast" in w[0]
+    # and the ensemble file says which scenarios these are
+    samples = [E.Sample(0, node, 1000.0, 1.0, NEVER, (NEVER,)), E.Sample(1, node, 2.0, NEVER, NEVER, (NEVER,))]
+    path = tmp_path / "surge.nc"
+    write_ensemble(path, E.build_model(demo, samples[0], SETUP).mesh(), res, samples)
+    with netCDF4.Dataset(path) as ds:
+        assert ds.surged_scenarios == "0" and ds.confined_scenarios == ""
 
 
 def test_flood_times_are_the_solvers_per_step_first_crossing(demo):

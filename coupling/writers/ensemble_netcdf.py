@@ -144,6 +144,9 @@ def _define_and_write(ds, mesh, result, samples, pump_ids, setup, spec, seed, ve
         "worst_scenario": np.int32(result.worst),
         # scenarios whose depths, once the mine was full everywhere, are the slot's
         "confined_scenarios": " ".join(str(k) for k in result.confined),
+        # scenarios whose head stood more than 100 m over the highest roof, not confined
+        # (floodnet.model.FloodModel.surge_warnings): their depths there are not a forecast
+        "surged_scenarios": " ".join(str(k) for k in result.surged),
         "ensemble": scenario_json({"spec": spec.to_dict() if spec is not None else None,
                                    "setup": setup.to_dict() if setup is not None else None,
                                    "samples": len(samples), "seed": seed}),
