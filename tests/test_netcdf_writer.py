@@ -115,10 +115,19 @@ def test_time_units_from_the_given_start_in_utc(nc):
 
 
 def test_default_time_origin_is_documented_default(tmp_path):
+    """Without a start, CF still needs an origin; the file says its 1970 stands for the inrush
+    start (a GIS tool shows 1970 dates, which are not when the water came). With a start
+    (the ``nc`` fixture's, or the scenario's) there is nothing to explain."""
     p = tmp_path / "d.nc"
     write_tiny(p)
     with netCDF4.Dataset(p) as ds:
         assert ds["time"].units == "seconds since 1970-01-01 00:00:00"
+        assert "no clock time was given" in ds["time"].comment and "not as dates" in ds["time"].comment
+    write_tiny(tmp_path / "s.nc", scenario={"start_time": "2026-05-02T10:30:00"})
+    write_tiny(tmp_path / "g.nc", start_time="2026-05-02T11:00:00")
+    for name in ("s.nc", "g.nc"):
+        with netCDF4.Dataset(tmp_path / name) as ds:
+            assert "comment" not in ds["time"].ncattrs()
 
 
 def test_values_round_trip_through_xarray(nc):

@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import check_output_path, fsync_dir, fsync_file, scenario_json, temp_sibling, utc_now_iso
+from ._common import (cf_time_units, check_output_path, fsync_dir, fsync_file, scenario_json, temp_sibling,
+                      utc_now_iso)
 from .netcdf import (FILL_DOUBLE, NODE_DIM, NODE_LOCATION, TIME_DIM, define_time, define_variable,
                      write_mesh)
 
@@ -38,8 +39,12 @@ def _filled(a) -> np.ma.MaskedArray:
     return np.ma.masked_where(~np.isfinite(a), a)
 
 
+#: CF time units of a file whose inrush start has no clock time
+DEFAULT_TIME_UNITS = cf_time_units(None)[0]
+
+
 def write_ensemble(path, mesh, result, samples, *, pump_ids=(), setup=None, spec=None, seed=None,
-                   version: str = "", history: str | None = None, time_units: str = "seconds since 1970-01-01 00:00:00",
+                   version: str = "", history: str | None = None, time_units: str = DEFAULT_TIME_UNITS,
                    title: str | None = None) -> Path:
     """Write ``result`` (a :class:`coupling.ensemble.EnsembleResult`) of ``samples`` on
     ``mesh`` (a :class:`floodnet.report.NetworkMesh`) to ``path``; returns the path."""
@@ -79,7 +84,7 @@ def _define_and_write(ds, mesh, result, samples, pump_ids, setup, spec, seed, ve
     ds.createDimension(SCENARIO_DIM, len(samples))
     if pump_ids:
         ds.createDimension(PUMP_DIM, len(pump_ids))
-    define_time(ds, time_units)[:] = np.asarray(result.times, float)
+    define_time(ds, time_units, time_units != DEFAULT_TIME_UNITS)[:] = np.asarray(result.times, float)
 
     def var(name, dtype, dims, data, **attrs):
         return define_variable(ds, name, dtype, dims, data, grid_mapping=crs, **attrs)

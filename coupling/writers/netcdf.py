@@ -276,12 +276,18 @@ def write_mesh(ds, mesh) -> str | None:
     return crs_name
 
 
-def define_time(ds, units: str):
+def define_time(ds, units: str, start_given: bool = True):
     """The ``time`` coordinate (s since the inrush start, CF ``units``) over the existing
-    ``time`` dimension."""
+    ``time`` dimension.  Without a clock time for the inrush start (``start_given``
+    False) CF still needs an origin, and the file says that its 1970 stands for one, so
+    that no tool's 1970 dates are read as when the water came."""
     t = ds.createVariable("time", "f8", (TIME_DIM,), chunksizes=(4096,))
     t.setncatts({"units": units, "calendar": "standard", "standard_name": "time",
                  "long_name": "time since the inrush start", "axis": "T"})
+    if not start_given:
+        t.comment = ("no clock time was given for the inrush start (mineflood forecast --start): the origin of "
+                     "these units stands for it, so read the times as seconds after the inrush started, not as "
+                     "dates")
     return t
 
 
@@ -461,7 +467,7 @@ class NetCDFWriter:
         def static(name, dtype, dim, data, **attrs):
             return define_variable(ds, name, dtype, dim, data, grid_mapping=crs_name, **attrs)
 
-        define_time(ds, self.time_units)
+        define_time(ds, self.time_units, self._start_given or bool(self.scenario.get("start_time")))
 
         itemsize = np.dtype(self.dtype).itemsize
         comp = dict(zlib=True, complevel=self.compression, shuffle=True) if self.compression > 0 else {}
