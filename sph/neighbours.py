@@ -409,7 +409,6 @@ def build_lists(pos, kind, radius, cells: CellList):
     moving = np.nonzero(kind != 1)[0]
     nm = moving.shape[0]
     mcnt = np.empty(nm, dtype=np.int64)
-    moff = np.zeros(nm + 1, dtype=np.int64)
     # One walk into a slab of `cap` entries per particle, sized from an exact count of
     # every SLAB_SAMPLE-th moving particle, instead of a counting walk and a filling walk (which
     # cost the same: 23 and 24 ms of the 61k scene's build).  If some list is longer
@@ -430,6 +429,7 @@ def build_lists(pos, kind, radius, cells: CellList):
         mstart = np.arange(nm, dtype=np.int64) * cap
         mnbr = slab
     else:
+        moff = np.zeros(nm + 1, dtype=np.int64)
         np.cumsum(mcnt, out=moff[1:])
         mstart = moff[:-1]
         mnbr = np.empty(max(int(moff[-1]), 1), dtype=np.int32)
