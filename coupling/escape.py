@@ -92,6 +92,8 @@ import numpy as np
 
 from mines.model import SAFE_KINDS
 
+from .writers._common import has_clock
+
 INF = math.inf
 TOL = 1e-6   # s: times closer than this are the same time (crossing times carry ~1e-10 s round-off)
 
@@ -466,7 +468,7 @@ class Forecast:
             # the start as the forecast was given it (with its UTC offset, or the mine's clock),
             # so that escape's clock times are the forecast summary's; the file's CF start is UTC
             start = str(f.attrs.get("inrush_start") or "") or None
-            if start and not start.startswith("1970-01-01"):
+            if has_clock(start):
                 start += "+00:00"       # the file's CF start is UTC (coupling.writers.cf_time_units)
             try:
                 given = json.loads(str(f.attrs.get("scenario") or "{}")).get("start_time")
@@ -1080,7 +1082,7 @@ def fmt_time(t: float | None, start_iso: str | None = None, deadline: bool = Fal
     sign = "-" if t < 0 else "+"
     s = int(math.floor(abs(t) + 1e-9)) if deadline and t >= 0 else int(round(abs(t)))
     text = f"T{sign}{s // 3600:02d}:{s % 3600 // 60:02d}:{s % 60:02d}"
-    if start_iso and not start_iso.startswith("1970-01-01T00:00:00"):
+    if has_clock(start_iso):
         from datetime import datetime, timedelta
         try:
             clock = datetime.fromisoformat(start_iso) + timedelta(seconds=(s if t >= 0 else -s))

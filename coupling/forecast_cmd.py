@@ -36,6 +36,7 @@ from floodnet.model import Settings
 
 from .cli_errors import BadInput, RunFailed, reported_errors
 from .units import ACCEPTED, format_clock, format_duration, parse_duration
+from .writers._common import DEFAULT_START, has_clock
 
 DEFAULT_DURATION = "6h"
 DEFAULT_REPORT = 600.0                 # s, for runs of 1000 min and longer
@@ -75,7 +76,7 @@ def _positive(value: float, option: str, unit: str, example: str) -> float:
 
 def _check_start(text: str | None) -> str:
     if text is None:
-        return "1970-01-01T00:00:00"
+        return DEFAULT_START
     try:
         datetime.fromisoformat(text.strip())
     except ValueError:
@@ -254,7 +255,7 @@ def _compiled_this_run() -> bool | None:
 
 def _clock_at(start: str, t: float | None) -> str | None:
     """ISO clock time of ``t`` s after ``start`` (None for never or no start)."""
-    if t is None or start.startswith("1970-01-01"):
+    if t is None or not has_clock(start):
         return None
     return (datetime.fromisoformat(start) + timedelta(seconds=round(t))).isoformat(timespec="seconds")
 
@@ -364,8 +365,8 @@ def format_summary(d: dict) -> str:
 
     for i in sc["inrushes"]:
         row("inrush", f"at {i['node']}: {i['description']}")
-    has_clock = not sc["start_time"].startswith("1970-01-01")
-    start = f" from {sc['start_time']}" if has_clock else ""
+    clock = has_clock(sc["start_time"])
+    start = f" from {sc['start_time']}" if clock else ""
     row("simulated", f"{format_duration(sc['duration_s'])}{start}, reported every "
                      f"{format_duration(sc['report_interval_s'])}")
     if not sc["pumps"]:
@@ -380,16 +381,16 @@ def format_summary(d: dict) -> str:
     out.append("")
     places = d["key_places"]
     shown = places[:KEY_PLACES_SHOWN]
-    t0 = datetime.fromisoformat(sc["start_time"]) if has_clock else None
-    multi_day = has_clock and t0.date() != (t0 + timedelta(seconds=sc["duration_s"])).date()
+    t0 = datetime.fromisoformat(sc["start_time"]) if clock else None
+    multi_day = clock and t0.date() != (t0 + timedelta(seconds=sc["duration_s"])).date()
     from .escape import clock_zone
-    zone = (clock_zone(t0).strip() or "the mine's clock") if has_clock else ""
-    out.append("Key places, times after the inrush start (h:mm:ss)" + (f" and clock times ({zone})" if has_clock else "")
+    zone = (clock_zone(t0).strip() or "the mine's clock") if clock else ""
+    out.append("Key places, times after the inrush start (h:mm:ss)" + (f" and clock times ({zone})" if clock else "")
                + f"; not reached = not within the {format_duration(sc['duration_s'])} forecast")
     w = max([len("place"), *(len(p["id"]) for p in shown)])
     kinds = [("inrush" if "inrush" in p["roles"] else p["kind"]).replace("_", " ") for p in shown]
     wk = max([len("kind"), *(len(k) for k in kinds)])
-    wc = (9 if multi_day else 5) if has_clock else 0
+    wc = (9 if multi_day else 5) if clock else 0
     wt = 11 + (wc + 1 if wc else 0)
     out.append(f"  {'place':<{w}}  {'kind':<{wk}}  {'first water':<{wt}}  {'impassable':<{wt}}  {'max depth':>9}")
 

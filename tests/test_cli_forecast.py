@@ -434,3 +434,19 @@ def test_interrupt_leaves_no_partial_file_and_exits_nonzero(sig, status, word, o
     assert f"{word} at t = " in stderr and "no output written" in stderr
     assert stdout == ""
     assert os.listdir(out_dir) == []
+
+
+def test_a_file_without_a_start_says_its_1970_origin_is_not_a_date(line_mine, tmp_path):
+    """CF needs a time origin; without --start it is 1970-01-01, which GIS tools show as
+    dates. The forecast's file says the origin stands for the inrush start; with --start
+    its origin is that clock time and there is nothing to explain."""
+    import netCDF4
+    for args, name in (((), "none.nc"), (("--start", "2026-03-01T06:00:00"), "given.nc")):
+        r = run_cli(line_mine, "--duration", "5min", *args, "-o", tmp_path / name, "-q")
+        assert r.exit_code == 0, r.output
+    with netCDF4.Dataset(tmp_path / "none.nc") as ds:
+        assert ds["time"].units == "seconds since 1970-01-01 00:00:00"
+        assert "no clock time was given" in ds["time"].comment
+    with netCDF4.Dataset(tmp_path / "given.nc") as ds:
+        assert ds["time"].units == "seconds since 2026-03-01 06:00:00"
+        assert "comment" not in ds["time"].ncattrs()

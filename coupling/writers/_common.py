@@ -13,6 +13,12 @@ import numpy as np
 DEFAULT_START = "1970-01-01T00:00:00"
 
 
+def has_clock(start_iso) -> bool:
+    """Whether an inrush start is a clock time: not missing, and not the 1970-01-01 origin
+    that stands for a start given none (floodnet's Scenario default, ``DEFAULT_START``)."""
+    return bool(start_iso) and not str(start_iso).startswith(DEFAULT_START[:10])
+
+
 class OutputPathError(OSError, ValueError):
     """The output path cannot be written. The message names the path and the fix.
 

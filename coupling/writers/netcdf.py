@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from ._common import (OutputPathError, check_mesh, check_output_path, check_snapshot, check_summary, cf_time_units,
+                      has_clock,
                       fsync_dir, fsync_file, inrush_nodes_of, scenario_json, temp_sibling, utc_now_iso)
 
 MESH = "mesh1d"
@@ -467,7 +468,7 @@ class NetCDFWriter:
         def static(name, dtype, dim, data, **attrs):
             return define_variable(ds, name, dtype, dim, data, grid_mapping=crs_name, **attrs)
 
-        define_time(ds, self.time_units, self._start_given or bool(self.scenario.get("start_time")))
+        define_time(ds, self.time_units, has_clock(self.start_iso))
 
         itemsize = np.dtype(self.dtype).itemsize
         comp = dict(zlib=True, complevel=self.compression, shuffle=True) if self.compression > 0 else {}
